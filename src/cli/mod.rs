@@ -1,0 +1,61 @@
+//! The command line: a thin adapter that parses flags and calls the core.
+
+mod corpus;
+mod models;
+mod synth;
+
+use crate::{Error, ErrorKind};
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Debug, Parser)]
+#[command(name = "qpgesture", version, about = "Real-time co-speech gesture server (QPGesture)")]
+pub struct Cli {
+    /// More log output (-v: debug, -vv: trace). RUST_LOG overrides.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Inspect and export corpora of recorded takes.
+    Corpus(corpus::CorpusArgs),
+    /// Generate a deterministic synthetic speaker corpus (espeak-ng speech, rule-based motion).
+    SynthCorpus(synth::SynthArgs),
+    /// Check exported ONNX models against their cards.
+    Models(models::ModelsArgs),
+}
+
+pub fn init_tracing(verbose: u8) {
+    use tracing_subscriber::EnvFilter;
+    let default = match verbose {
+        0 => "info",
+        1 => "debug",
+        _ => "trace",
+    };
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(default));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .try_init();
+}
+
+pub fn run(cli: Cli) -> crate::Result<ExitCode> {
+    match cli.command {
+        Command::Corpus(args) => corpus::run(args),
+        Command::SynthCorpus(args) => synth::run(args),
+        Command::Models(args) => models::run(args),
+    }
+}
+
+/// Process exit codes by error kind: 2 for bad input, 3 for missing runtime parts, 1 otherwise.
+pub fn exit_code(err: &Error) -> ExitCode {
+    match err.kind() {
+        ErrorKind::InvalidInput | ErrorKind::NotFound | ErrorKind::Mismatch => ExitCode::from(2),
+        ErrorKind::Unavailable => ExitCode::from(3),
+        ErrorKind::Io | ErrorKind::Internal => ExitCode::from(1),
+    }
+}

@@ -1,0 +1,1 @@
+//! Takes, transcripts, audio, the synthetic speaker and training-tensor export.

@@ -1,0 +1,91 @@
+//! The one error type of the core. Front ends map [`ErrorKind`] once each: to gRPC status codes,
+//! to HTTP status codes and to process exit codes.
+
+use std::path::PathBuf;
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// What kind of failure an [`Error`] is, for the front ends' mappings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ErrorKind {
+    /// The caller's input is malformed or out of range.
+    InvalidInput,
+    /// A named file, model, database or take does not exist.
+    NotFound,
+    /// A model, database or file does not fit what the code needs.
+    Mismatch,
+    /// A needed runtime part (ONNX Runtime, espeak-ng) is missing or failed.
+    Unavailable,
+    /// Reading or writing failed.
+    Io,
+    /// A bug or an impossible state.
+    Internal,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A malformed text file; `line` is 1-based.
+    #[error("{path}:{line}: {message}")]
+    Parse {
+        path: PathBuf,
+        line: usize,
+        message: String,
+    },
+    #[error("{0}")]
+    InvalidInput(String),
+    #[error("{0}")]
+    NotFound(String),
+    /// A model card, database or file that does not fit: `what` names the thing, `message` the
+    /// difference.
+    #[error("{what}: {message}")]
+    Mismatch { what: String, message: String },
+    #[error("{0}")]
+    Unavailable(String),
+    #[error("{0}")]
+    Internal(String),
+}
+
+impl Error {
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            Error::Io { .. } => ErrorKind::Io,
+            Error::Parse { .. } | Error::InvalidInput(_) => ErrorKind::InvalidInput,
+            Error::NotFound(_) => ErrorKind::NotFound,
+            Error::Mismatch { .. } => ErrorKind::Mismatch,
+            Error::Unavailable(_) => ErrorKind::Unavailable,
+            Error::Internal(_) => ErrorKind::Internal,
+        }
+    }
+
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.into(),
+            source,
+        }
+    }
+
+    pub fn parse(path: impl Into<PathBuf>, line: usize, message: impl Into<String>) -> Self {
+        Error::Parse {
+            path: path.into(),
+            line,
+            message: message.into(),
+        }
+    }
+
+    pub fn invalid(message: impl Into<String>) -> Self {
+        Error::InvalidInput(message.into())
+    }
+
+    pub fn mismatch(what: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::Mismatch {
+            what: what.into(),
+            message: message.into(),
+        }
+    }
+}

@@ -1,0 +1,12 @@
+//! qpgesture: a real-time co-speech gesture server built on QPGesture (Yang et al., CVPR 2023).
+//!
+//! The core (motion, corpus, models, and later the database, matcher and stream session) knows
+//! nothing of its front ends; `cli` is a thin adapter over it.
+
+pub mod cli;
+pub mod corpus;
+pub mod error;
+pub mod models;
+pub mod motion;
+
+pub use error::{Error, ErrorKind, Result};

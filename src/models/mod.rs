@@ -1,0 +1,1 @@
+//! ONNX models through `ort`: cards, sessions, the tokenizer, the probe check.
