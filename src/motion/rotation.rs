@@ -4,7 +4,7 @@
 //! `A B C` mean the local rotation `R = R_A · R_B · R_C` (intrinsic, in listed order).
 //! Euler angles are in degrees (as BVH stores them); axis-angle takes radians.
 
-use std::ops::Mul;
+use std::ops::{Mul, Neg};
 
 /// A 3×3 matrix, `m[row][col]`.
 pub type Mat3 = [[f64; 3]; 3];
@@ -100,6 +100,15 @@ impl Mul for Quat {
     }
 }
 
+impl Neg for Quat {
+    type Output = Quat;
+
+    /// `-q`: the same rotation.
+    fn neg(self) -> Quat {
+        Quat::new(-self.w, -self.x, -self.y, -self.z)
+    }
+}
+
 impl Quat {
     pub const IDENTITY: Quat = Quat {
         w: 1.0,
@@ -143,15 +152,10 @@ impl Quat {
         Quat::new(self.w / n, self.x / n, self.y / n, self.z / n)
     }
 
-    /// `-q`: the same rotation.
-    pub fn neg(self) -> Quat {
-        Quat::new(-self.w, -self.x, -self.y, -self.z)
-    }
-
     /// The representative with `w >= 0`.
     pub fn canonical(self) -> Quat {
         if self.w < 0.0 {
-            self.neg()
+            -self
         } else {
             self
         }
@@ -276,7 +280,7 @@ impl Quat {
         let mut b = to;
         let mut d = self.dot(b);
         if d < 0.0 {
-            b = b.neg();
+            b = -b;
             d = -d;
         }
         if d > 0.9995 {
@@ -549,10 +553,7 @@ mod tests {
         assert!(same_rotation(a.slerp(b, 1.0), b));
         assert!(same_rotation(a.slerp(b, 0.5), Quat::about(Axis::Y, 40.0)));
         // -b is the same rotation; the path must not go the long way round.
-        assert!(same_rotation(
-            a.slerp(b.neg(), 0.5),
-            Quat::about(Axis::Y, 40.0)
-        ));
+        assert!(same_rotation(a.slerp(-b, 0.5), Quat::about(Axis::Y, 40.0)));
         let c = Quat::about(Axis::Y, 170.0);
         let d = Quat::about(Axis::Y, -170.0);
         assert!(same_rotation(c.slerp(d, 0.5), Quat::about(Axis::Y, 180.0)));
@@ -568,7 +569,7 @@ mod tests {
         let a = Quat::about(Axis::Z, 20.0);
         let b = Quat::about(Axis::Z, 65.0);
         assert!(close(a.angle_between(b), 45.0, 1e-9));
-        assert!(close(a.angle_between(b.neg()), 45.0, 1e-9));
+        assert!(close(a.angle_between(-b), 45.0, 1e-9));
         assert!(close(
             Quat::IDENTITY.angle_between(Quat::about(Axis::X, 180.0)),
             180.0,
