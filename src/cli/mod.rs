@@ -9,7 +9,11 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 #[derive(Debug, Parser)]
-#[command(name = "qpgesture", version, about = "Real-time co-speech gesture server (QPGesture)")]
+#[command(
+    name = "qpgesture",
+    version,
+    about = "Real-time co-speech gesture server (QPGesture)"
+)]
 pub struct Cli {
     /// More log output (-v: debug, -vv: trace). RUST_LOG overrides.
     #[arg(short, long, action = clap::ArgAction::Count, global = true)]
