@@ -77,10 +77,10 @@ def array_entry(a: np.ndarray) -> dict:
     a = np.ascontiguousarray(a)
     name = _dtype_name(a)
     if name == "float32":
-        vals = a.reshape(-1).astype(np.float64).tolist()  # exact: every f32 is an f64
-        for v in vals:
-            if not math.isfinite(v):
-                raise CardError("probe holds a non-finite float")
+        if not np.isfinite(a).all():
+            raise CardError("probe holds a non-finite float")
+        # shortest decimal that reads back as the same float32 (numpy's float32 str)
+        vals = [float(str(v)) for v in a.reshape(-1)]
     else:
         vals = [int(v) for v in a.reshape(-1)]
     return {"dtype": name, "shape": [int(d) for d in a.shape], "data": vals}
@@ -196,8 +196,28 @@ def write_card(
         },
     }
     path = Path(card_path) if card_path is not None else onnx_path.with_suffix(".json")
-    path.write_text(json.dumps(card, indent=1) + "\n")
+    path.write_text(dumps(card))
     return path
+
+
+def dumps(obj: Any) -> str:
+    """Indented JSON with every list of numbers on one line (probe data, mean, std)."""
+    lists: list[list] = []
+
+    def walk(x):
+        if isinstance(x, dict):
+            return {k: walk(v) for k, v in x.items()}
+        if isinstance(x, list):
+            if len(x) > 4 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in x):
+                lists.append(x)
+                return f"@@list{len(lists) - 1}@@"
+            return [walk(v) for v in x]
+        return x
+
+    text = json.dumps(walk(obj), indent=1)
+    for i, x in enumerate(lists):
+        text = text.replace(f'"@@list{i}@@"', json.dumps(x, separators=(",", ":")), 1)
+    return text + "\n"
 
 
 def read_card(path: str | Path) -> dict:
