@@ -1,1 +1,13 @@
-//! Takes, transcripts, audio, the synthetic speaker and training-tensor export.
+//! Corpora of recorded takes: discovery, transcripts, audio, checking and training-tensor
+//! export.
+
+pub mod audio;
+pub mod discover;
+pub mod problem;
+pub mod resample;
+pub mod words;
+
+pub use audio::{read_wav, WavInfo, SAMPLE_RATE};
+pub use discover::{discover, Discovery, TakeFiles};
+pub use problem::{Problem, Severity};
+pub use words::{read_words, Word};
