@@ -24,11 +24,11 @@ COMMAND_MODULES = [
     "train_phase",      # train-phase
     "export",           # export-vqvae, export-phase
     "plot_phase",       # plot-phase
-    # audio quantizers and text encoder (other engineer):
-    # "mel_pq",         # fit-mel-pq
-    # "oww_kmeans",     # fit-oww-kmeans
-    # "vq_wav2vec",     # export-vq-wav2vec
-    # "text_encoder",   # export-text-encoder
+    # audio quantizers and text encoder:
+    "audio_melpq",      # fit-mel-pq
+    "audio_oww",        # fit-oww-kmeans
+    "vq_wav2vec",       # export-vq-wav2vec
+    "text_encoder",     # export-text-encoder
 ]
 
 

@@ -1,0 +1,245 @@
+"""`mel-pq`, the default audio quantizer: log-mel frames product-quantized by k-means, all of it
+in one ONNX graph `waveform f32 [1, N] -> tokens i64 [1, T, 2]`.
+
+Per token `t` (100 tokens/s), from samples `[160 t, 160 t + 400)` only (valid framing, no
+padding: `T = floor((N - 400) / 160) + 1`, none below 400 samples):
+1. periodic Hann window of 400 samples (25 ms), zero-padded to a 512-point DFT: a Conv1d with a
+   fixed [cos; sin] basis of 257 + 257 rows, stride 160 (the STFT op is not used);
+2. power spectrum `re^2 + im^2`, 80 mel filters 0-8000 Hz (Slaney mel scale and Slaney area
+   normalisation, librosa's defaults), `log(1e-6 + mel)`;
+3. per-dimension standardisation `(x - mean) / std` with corpus constants baked in;
+4. two groups, mel bands 0-39 and 40-79 (the low and the high half of the spectrum), each
+   quantized to the nearest of 320 k-means centroids (squared Euclidean distance; ArgMin).
+
+`fit-mel-pq` fits the constants and centroids on corpus speech (training-tensors `audio`, or
+WAV files), holds the last 10 % of every take out and reports codebook usage and perplexity per
+group on it in the card.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from . import audio_pq as apq
+from . import onnx_graph as og
+
+NAME = "mel-pq"
+SR = 16000
+WIN = 400
+HOP = 160
+N_FFT = 512
+N_MELS = 80
+F_MIN, F_MAX = 0.0, 8000.0
+EPS = 1e-6
+K = 320
+SPLITS = [(0, 40), (40, 80)]
+
+
+# --- the fixed front end, in numpy ---------------------------------------------------------
+
+def hann(n: int = WIN) -> np.ndarray:
+    """Periodic Hann window (torch.hann_window / scipy 'hann', sym=False)."""
+    return 0.5 - 0.5 * np.cos(2 * np.pi * np.arange(n) / n)
+
+
+def _hz_to_mel(f):
+    f = np.asarray(f, np.float64)
+    f_sp, min_log_hz = 200.0 / 3, 1000.0
+    logstep = np.log(6.4) / 27.0
+    return np.where(f >= min_log_hz, min_log_hz / f_sp + np.log(np.maximum(f, 1e-10) / min_log_hz)
+                    / logstep, f / f_sp)
+
+
+def _mel_to_hz(m):
+    m = np.asarray(m, np.float64)
+    f_sp, min_log_hz = 200.0 / 3, 1000.0
+    min_log_mel, logstep = min_log_hz / f_sp, np.log(6.4) / 27.0
+    return np.where(m >= min_log_mel, min_log_hz * np.exp(logstep * (m - min_log_mel)), f_sp * m)
+
+
+def mel_filters(sr: int = SR, n_fft: int = N_FFT, n_mels: int = N_MELS, fmin: float = F_MIN,
+                fmax: float = F_MAX) -> np.ndarray:
+    """[n_mels, n_fft//2 + 1] triangular filters, Slaney scale and area normalisation
+    (librosa.filters.mel(htk=False, norm='slaney'))."""
+    fft_f = np.linspace(0, sr / 2, n_fft // 2 + 1)
+    mel_f = _mel_to_hz(np.linspace(_hz_to_mel(fmin), _hz_to_mel(fmax), n_mels + 2))
+    fdiff = np.diff(mel_f)
+    ramps = mel_f[:, None] - fft_f[None, :]
+    w = np.zeros((n_mels, len(fft_f)))
+    for i in range(n_mels):
+        lower = -ramps[i] / fdiff[i]
+        upper = ramps[i + 2] / fdiff[i + 1]
+        w[i] = np.maximum(0, np.minimum(lower, upper))
+    w *= (2.0 / (mel_f[2:n_mels + 2] - mel_f[:n_mels]))[:, None]
+    return w
+
+
+def dft_basis() -> np.ndarray:
+    """[2 * (N_FFT//2 + 1), WIN]: windowed cos rows then windowed -sin rows."""
+    n = np.arange(WIN)
+    k = np.arange(N_FFT // 2 + 1)
+    ang = 2 * np.pi * np.outer(k, n) / N_FFT
+    w = hann()
+    return np.concatenate([np.cos(ang) * w, -np.sin(ang) * w], 0)
+
+
+def numpy_logmel(wave: np.ndarray) -> np.ndarray:
+    """Reference front end in float64: [N] -> [T, 80] log-mel (unstandardised)."""
+    wave = np.asarray(wave, np.float64)
+    if len(wave) < WIN:
+        return np.zeros((0, N_MELS))
+    t = (len(wave) - WIN) // HOP + 1
+    frames = np.lib.stride_tricks.sliding_window_view(wave, WIN)[::HOP][:t]
+    spec = frames @ dft_basis().T
+    nb = N_FFT // 2 + 1
+    power = spec[:, :nb] ** 2 + spec[:, nb:] ** 2
+    return np.log(EPS + power @ mel_filters().T)
+
+
+def numpy_tokens(wave, mean, std, codebooks) -> np.ndarray:
+    x = (numpy_logmel(wave) - mean) / std
+    return og.numpy_pq(x, codebooks, SPLITS)[0]
+
+
+# --- the ONNX graph ------------------------------------------------------------------------
+
+def _front_end(g: og.Graph) -> tuple[str, str]:
+    """waveform -> (log-mel [1, T, 80], the token count [1])."""
+    n = og.length(g, "waveform")
+    x = og.pad_to(g, "waveform", n, WIN)
+    x = g.op("Unsqueeze", x, g.i64([1]))                                     # [1, 1, N]
+    basis = dft_basis().astype(np.float32)[:, None, :]                       # [514, 1, 400]
+    spec = g.op("Conv", x, g.const(basis, "dft_basis"), strides=[HOP], kernel_shape=[WIN],
+                pads=[0, 0], hint="spectrum")                                 # [1, 514, T]
+    power = g.op("Mul", spec, spec)
+    power = g.op("Transpose", power, perm=[0, 2, 1])                         # [1, T, 514]
+    fb = mel_filters()
+    mel = g.const(np.concatenate([fb, fb], 1).T.astype(np.float32), "mel_filters")  # [514, 80]
+    x = g.op("MatMul", power, mel, hint="mel")
+    x = g.op("Log", g.op("Add", x, g.const(np.float32(EPS), "eps")), hint="logmel")
+    return x, og.token_count(g, n, WIN, HOP)
+
+
+def build_features() -> "onnx.ModelProto":  # noqa: F821
+    """waveform -> `logmel` f32 [1, T, 80] (for fitting)."""
+    g = og.Graph()
+    x, t = _front_end(g)
+    x = og.slice_axis(g, x, 0, t, axis=1)
+    g.rename_output(x, "logmel")
+    return g.model([og.waveform_input()], [og.features_output("logmel", N_MELS)], "mel_pq_features")
+
+
+def build_quantizer(mean: np.ndarray, std: np.ndarray, codebooks) -> "onnx.ModelProto":  # noqa: F821
+    g = og.Graph()
+    x, t = _front_end(g)
+    x = og.standardize(g, x, mean, std)
+    tok = og.pq_argmin(g, x, codebooks, SPLITS)
+    g.rename_output(og.slice_axis(g, tok, 0, t, axis=1), "tokens")
+    return g.model([og.waveform_input()], [og.tokens_output(len(SPLITS))], "mel_pq",
+                   doc=__doc__ or "")
+
+
+def _runner(model):
+    import onnxruntime as ort
+
+    so = ort.SessionOptions()
+    so.intra_op_num_threads = 1
+    so.inter_op_num_threads = 1
+    sess = ort.InferenceSession(model.SerializeToString(), so, providers=["CPUExecutionProvider"])
+    name = sess.get_outputs()[0].name
+    return lambda w: sess.run([name], {"waveform": np.ascontiguousarray(w, np.float32)})[0]
+
+
+# --- fitting -------------------------------------------------------------------------------
+
+def fit(audio: apq.AudioSet, out: Path, seed: int = 0, val_fraction: float = 0.1,
+        algorithm: str = "minibatch", max_frames: int = 200_000) -> dict:
+    import onnx
+
+    out.mkdir(parents=True, exist_ok=True)
+    train, val = apq.split_tail(audio, val_fraction)
+    feats = _runner(build_features())
+    xtr = np.concatenate([apq.run_long(feats, w, WIN, HOP) for w in train if len(w) >= WIN], 0)
+    xva = [apq.run_long(feats, w, WIN, HOP) for w in val if len(w) >= WIN]
+    mean, std = apq.fit_standardization(xtr)
+    books = apq.fit_codebooks((xtr - mean) / std, SPLITS, K, seed, algorithm, max_frames)
+
+    model = build_quantizer(mean, std, books)
+    path = out / "audio_quantizer.onnx"
+    onnx.save_model(model, str(path))
+    quant = _runner(model)
+    tva = np.concatenate([apq.run_long(quant, w, WIN, HOP) for w in val if len(w) >= WIN], 0)
+    ttr = np.concatenate([apq.run_long(quant, w, WIN, HOP) for w in train if len(w) >= WIN], 0)
+    xva_s = (np.concatenate(xva, 0) - mean) / std
+    metrics = {"held_out": apq.code_metrics(tva, [K, K]),
+               "train": apq.code_metrics(ttr, [K, K]),
+               "held_out_relative_distortion": apq.distortion(xva_s, tva, books, SPLITS),
+               "held_out_minutes": round(sum(map(len, val)) / SR / 60, 3),
+               "train_minutes": round(sum(map(len, train)) / SR / 60, 3),
+               "split": f"tail: last {val_fraction:.0%} of every take held out"}
+
+    def std_feats(w):
+        return (feats(w) - mean) / std
+
+    probe = apq.pick_probe(std_feats, books, SPLITS, SR, seed=seed)
+    apq.write_quantizer_card(
+        path, name=NAME, kind="mel-pq", groups=[K, K], hop=HOP, rf=WIN, data=audio.data,
+        config={"seed": seed, "algorithm": algorithm, "max_frames": max_frames,
+                "val_fraction": val_fraction, "window": "hann (periodic)", "win": WIN,
+                "n_fft": N_FFT, "n_mels": N_MELS, "fmin": F_MIN, "fmax": F_MAX,
+                "mel_scale": "slaney", "mel_norm": "slaney", "log_eps": EPS,
+                "groups_dims": [list(s) for s in SPLITS]},
+        metrics=metrics,
+        notes="log-mel (25 ms Hann, 10 ms hop, 80 Slaney mels 0-8 kHz, log(1e-6 + x)), "
+              "standardised per band with training constants, product-quantized as mel bands "
+              "0-39 and 40-79, 320 k-means centroids each; all in the graph.",
+        probe=probe,
+        extra_params={"features": "logmel80", "mean": mean, "std": std})
+    return metrics
+
+
+def register(sub) -> None:
+    p = sub.add_parser("fit-mel-pq", help="fit the mel-pq audio quantizer and export it to ONNX")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--wav", nargs="+", metavar="DIR_OR_FILE", help="WAV files or folders")
+    src.add_argument("--tensors", metavar="FILE", help="training-tensors file (its `audio`)")
+    add_fit_args(p)
+    p.set_defaults(func=run)
+
+
+def add_fit_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--val-fraction", type=float, default=0.1,
+                   help="tail of every take held out for the metrics (default 0.1)")
+    p.add_argument("--algorithm", choices=["minibatch", "full"], default="minibatch",
+                   help="sklearn MiniBatchKMeans (default) or KMeans")
+    p.add_argument("--max-frames", type=int, default=200_000,
+                   help="at most this many training frames for k-means (evenly spaced)")
+    p.add_argument("--data-name", default=None,
+                   help="name of the corpus for the card (e.g. 'synthetic')")
+    p.add_argument("--data-seed", type=int, default=None, help="the corpus seed, for the card")
+
+
+def load_audio(args) -> apq.AudioSet:
+    s = apq.load_tensors(args.tensors) if args.tensors else apq.load_wavs(args.wav)
+    for d in s.data:
+        if args.data_name:
+            d["name"] = args.data_name
+        if args.data_seed is not None:
+            d["seed"] = args.data_seed
+    return s
+
+
+def run(args) -> int:
+    s = load_audio(args)
+    m = fit(s, Path(args.out), seed=args.seed, val_fraction=args.val_fraction,
+            algorithm=args.algorithm, max_frames=args.max_frames)
+    h = m["held_out"]
+    print(f"mel-pq: {s.minutes:.1f} min of audio; held-out usage/perplexity "
+          f"g0 {h['group0']['usage']:.2f}/{h['group0']['perplexity']:.1f}, "
+          f"g1 {h['group1']['usage']:.2f}/{h['group1']['perplexity']:.1f} -> {args.out}")
+    return 0
