@@ -1,6 +1,7 @@
 //! Skeletons and motion: BVH reading and writing, rotations, resampling, the canonical joints,
 //! normalisation, mirroring and standardisation.
 
+pub mod bvh;
 pub mod rotation;
 pub mod skeleton;
 
