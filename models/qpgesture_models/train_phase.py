@@ -1,0 +1,169 @@
+"""`qpgesture-models train-phase`: train the periodic autoencoder on rotational velocity.
+
+    qpgesture-models train-phase --tensors corpus.safetensors --out runs/phase --config small \
+        [--epochs N] [--seed S] [--resume] [--time-limit MIN] [--threads N]
+
+Windows of 240 frames lie inside one take; the network's input normalisation (mean, std of the
+velocity) is computed over the training takes. Validation: the reconstruction MSE (normalised
+velocity) on evenly spaced windows of the held-out takes (tensors.split).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from . import tensors as tz
+from .training import (Timer, add_common_args, load_checkpoint, save_checkpoint, seed_everything,
+                       set_threads, write_json)
+
+
+def register(sub) -> None:
+    p = sub.add_parser("train-phase", help="train the phase autoencoder",
+                       description=__doc__.split("\n\n")[0])
+    add_common_args(p)
+    p.set_defaults(func=run)
+
+
+def val_starts(segments, window: int, count: int) -> np.ndarray:
+    starts = tz.window_starts(segments, window)
+    if starts.size == 0:
+        raise SystemExit(f"no held-out segment holds a {window}-frame window")
+    if starts.size <= count:
+        return starts
+    return starts[np.linspace(0, starts.size - 1, count).round().astype(np.int64)]
+
+
+def evaluate(model, t: tz.Tensors, starts: np.ndarray, batch: int = 256) -> dict:
+    import torch
+
+    model.eval()
+    w = model.config.window
+    tot, n, amps, freqs = 0.0, 0, [], []
+    with torch.no_grad():
+        for b in range(0, starts.size, batch):
+            x = torch.from_numpy(tz.gather(t.velocity, starts[b:b + batch], w))
+            loss, p = model.loss(x)
+            tot += float(loss) * x.shape[0]
+            n += x.shape[0]
+            amps.append(p["amplitude"])
+            freqs.append(p["frequency"])
+    model.train()
+    a, f = torch.cat(amps), torch.cat(freqs)
+    return {"val_loss": tot / max(n, 1), "val_windows": n,
+            "val_amplitude_mean": a.mean(0).tolist(), "val_frequency_mean_hz": f.mean(0).tolist()}
+
+
+def train(tensors_path, out, config="small", epochs=None, seed=1, resume=False, time_limit=None,
+          threads=None, progress=True, config_overrides=None) -> dict:
+    import torch
+    from tqdm import tqdm
+
+    from .phase import PhaseAutoencoder, PhaseConfig, get_config
+
+    set_threads(threads)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    ckpt_path = out / "checkpoint.pt"
+    t = tz.load(tensors_path)
+    state = None
+    if resume and ckpt_path.exists():
+        state = load_checkpoint(ckpt_path)
+        if state.get("kind") != "phase":
+            raise SystemExit(f"{ckpt_path} is not a phase checkpoint")
+        if state["tensors"]["sha256"] != t.corpus_sha256:
+            raise SystemExit(f"{ckpt_path} was trained on corpus {state['tensors']['sha256']}, "
+                             f"{tensors_path} is {t.corpus_sha256}")
+        cfg = PhaseConfig.from_dict(state["config"])
+        if epochs is not None:
+            cfg.epochs = epochs
+        seed = state["seed"]
+    else:
+        cfg = get_config(config, epochs=epochs, **(config_overrides or {}))
+    if cfg.fps != t.fps:
+        raise SystemExit(f"tensors are {t.fps} fps, the phase config expects {cfg.fps}")
+    sp = tz.split(t, cfg.val_fraction)
+    w = cfg.window
+    train_starts = tz.window_starts(sp.train, w, cfg.window_stride)
+    if train_starts.size == 0:
+        raise SystemExit(f"no training take holds {w} frames")
+    vstarts = val_starts(sp.val, w, cfg.val_windows)
+    vel_train = np.concatenate([t.velocity[s:e] for s, e in sp.train])
+    mean, std = vel_train.mean(0), np.maximum(vel_train.std(0), 0.01)
+    seed_everything(seed)
+    model = PhaseAutoencoder(cfg, mean=mean, std=std)
+    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    history: list[dict] = []
+    start = 0
+    if state is not None:
+        model.load_state_dict(state["model"])
+        opt.load_state_dict(state["optimizer"])
+        torch.set_rng_state(state["torch_rng"])
+        history = state["history"]
+        start = state["epoch"]
+    per_epoch = cfg.windows_per_epoch or int(train_starts.size)
+    timer = Timer(time_limit)
+    print(f"train-phase: config {cfg.name}, {t.n_takes} takes, {train_starts.size} training windows, "
+          f"{per_epoch} per epoch, {vstarts.size} held-out windows ({sp.kind} split), "
+          f"epochs {start}..{cfg.epochs}", file=sys.stderr)
+    stopped_early = False
+    for epoch in range(start, cfg.epochs):
+        rng = np.random.default_rng([seed, epoch])
+        if cfg.windows_per_epoch:
+            starts = train_starts[rng.integers(0, train_starts.size, size=per_epoch)]
+        else:
+            starts = train_starts[rng.permutation(train_starts.size)]
+        tot, nb = 0.0, 0
+        et = Timer()
+        bar = tqdm(range(0, per_epoch, cfg.batch), desc=f"phase epoch {epoch + 1}/{cfg.epochs}",
+                   disable=not progress, leave=False, file=sys.stderr)
+        for b in bar:
+            x = torch.from_numpy(tz.gather(t.velocity, starts[b:b + cfg.batch], w))
+            loss, _ = model.loss(x)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            tot += float(loss.detach())
+            nb += 1
+            bar.set_postfix(loss=f"{tot / nb:.4f}")
+        bar.close()
+        rec = {"epoch": epoch + 1, "train_loss": tot / nb, "seconds": et.elapsed()}
+        rec.update(evaluate(model, t, vstarts))
+        history.append(rec)
+        print(f"epoch {epoch + 1}: train {rec['train_loss']:.4f} val {rec['val_loss']:.4f}, "
+              f"{rec['seconds']:.0f} s", file=sys.stderr)
+        state = {"kind": "phase", "config": cfg.to_dict(), "model": model.state_dict(),
+                 "optimizer": opt.state_dict(), "epoch": epoch + 1, "seed": seed,
+                 "torch_rng": torch.get_rng_state(), "history": history,
+                 "tensors": t.describe(), "tensors_path": str(Path(tensors_path).resolve()),
+                 "split": sp.to_dict(t), "fps": t.fps}
+        save_checkpoint(ckpt_path, state)
+        write_json(out / "metrics.json", {"config": cfg.to_dict(), "seed": seed,
+                                           "split": sp.to_dict(t), "metrics": summary(history),
+                                           "history": history})
+        if timer.over() and epoch + 1 < cfg.epochs:
+            print(f"time limit reached after epoch {epoch + 1}", file=sys.stderr)
+            stopped_early = True
+            break
+    if state is None:
+        raise SystemExit("nothing to do: epochs is 0")
+    m = summary(history)
+    m["stopped_early"] = stopped_early
+    return m
+
+
+def summary(history) -> dict:
+    last = history[-1]
+    return {"val_loss": last["val_loss"], "train_loss": last["train_loss"], "epochs": last["epoch"],
+            "val_windows": last["val_windows"], "train_seconds": sum(h["seconds"] for h in history)}
+
+
+def run(args) -> int:
+    m = train(args.tensors, args.out, config=args.config, epochs=args.epochs, seed=args.seed,
+              resume=args.resume, time_limit=args.time_limit, threads=args.threads,
+              progress=not args.no_progress)
+    print(f"done: validation loss {m['val_loss']:.4f}, {m['train_seconds']:.0f} s of training",
+          file=sys.stderr)
+    return 0

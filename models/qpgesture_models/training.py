@@ -1,0 +1,75 @@
+"""Shared pieces of the training commands: seeds, checkpoints with resume, metrics files.
+
+A checkpoint (`OUT/checkpoint.pt`, rewritten atomically after every epoch) holds the model,
+the optimiser, the number of finished epochs, the torch RNG state, the seed, the config, the
+metric history, the training data description and the held-out split. Data order comes from
+`numpy.random.default_rng([seed, epoch])`, so a resumed run sees the same crops as an
+uninterrupted one; the torch RNG (codebook initialisation and dead-code resets) is restored.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+
+def seed_everything(seed: int) -> None:
+    random.seed(seed)
+    np.random.seed(seed % (2**32))
+    torch.manual_seed(seed)
+
+
+def set_threads(n: int | None) -> None:
+    if n:
+        torch.set_num_threads(n)
+
+
+def save_checkpoint(path: Path, state: dict) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    torch.save(state, tmp)
+    os.replace(tmp, path)
+
+
+def load_checkpoint(path: Path) -> dict:
+    # our own files; weights_only=False because they hold plain dicts/lists of config and history
+    return torch.load(path, map_location="cpu", weights_only=False)
+
+
+def write_json(path: Path, obj) -> None:
+    path = Path(path)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(obj, indent=1) + "\n")
+    os.replace(tmp, path)
+
+
+class Timer:
+    def __init__(self, limit_minutes: float | None = None, already: float = 0.0):
+        self.t0 = time.monotonic() - already
+        self.limit = None if not limit_minutes else limit_minutes * 60.0
+
+    def elapsed(self) -> float:
+        return time.monotonic() - self.t0
+
+    def over(self) -> bool:
+        return self.limit is not None and self.elapsed() >= self.limit
+
+
+def add_common_args(p) -> None:
+    p.add_argument("--tensors", required=True, help="training tensors file (qpgesture corpus export)")
+    p.add_argument("--out", required=True, help="output directory (checkpoint.pt, metrics.json)")
+    p.add_argument("--config", default="small", help="configuration: small (CPU) or paper")
+    p.add_argument("--epochs", type=int, default=None, help="override the configuration's epochs")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
+    p.add_argument("--time-limit", type=float, default=None, metavar="MIN",
+                   help="stop after the epoch during which MIN minutes of training have passed")
+    p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
+    p.add_argument("--no-progress", action="store_true", help="disable tqdm progress bars")
