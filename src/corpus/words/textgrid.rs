@@ -15,6 +15,8 @@ enum Value {
     Str(String),
     Num(f64),
     Flag(bool),
+    /// An unquoted word that is neither a number nor one of the long format's labels.
+    Bare(String),
 }
 
 #[derive(Debug)]
@@ -104,10 +106,15 @@ fn tokenize(path: &Path, text: &str) -> Result<Vec<Token>> {
                 let value = match word.as_str() {
                     "<exists>" => Some(Value::Flag(true)),
                     "<absent>" => Some(Value::Flag(false)),
-                    w if w.starts_with(|c: char| c.is_ascii_digit() || "+-.".contains(c)) => {
-                        w.parse().ok().map(Value::Num)
-                    }
-                    _ => None, // a label
+                    w if is_label(w) => None,
+                    w => Some(match w.parse() {
+                        Ok(x)
+                            if w.starts_with(|c: char| c.is_ascii_digit() || "+-.".contains(c)) =>
+                        {
+                            Value::Num(x)
+                        }
+                        _ => Value::Bare(word.clone()),
+                    }),
                 };
                 if let Some(value) = value {
                     tokens.push(Token { value, line });
@@ -116,6 +123,35 @@ fn tokenize(path: &Path, text: &str) -> Result<Vec<Token>> {
         }
     }
     Ok(tokens)
+}
+
+/// The labels of the long text format (`xmin =`, `intervals [3]:`, `tiers? <exists>`, …).
+fn is_label(word: &str) -> bool {
+    const LABELS: [&str; 18] = [
+        "File",
+        "type",
+        "Object",
+        "class",
+        "xmin",
+        "xmax",
+        "tiers?",
+        "size",
+        "item",
+        "[]:",
+        "intervals",
+        "intervals:",
+        "points",
+        "points:",
+        "name",
+        "text",
+        "number",
+        "mark",
+    ];
+    LABELS.contains(&word)
+        || word
+            .strip_prefix('[')
+            .and_then(|w| w.strip_suffix("]:"))
+            .is_some_and(|n| n.chars().all(|c| c.is_ascii_digit()))
 }
 
 struct Reader<'a> {
@@ -174,6 +210,7 @@ impl Reader<'_> {
             Value::Num(x) => format!("the number {x}"),
             Value::Flag(true) => "<exists>".into(),
             Value::Flag(false) => "<absent>".into(),
+            Value::Bare(w) => format!("{w:?}"),
         };
         Error::parse(self.path, line, format!("expected {what}, found {found}"))
     }
