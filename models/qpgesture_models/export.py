@@ -209,6 +209,23 @@ def phase_probe(model, batch: int = 1, seed: int = 11) -> np.ndarray:
 PHASE_OUTPUTS = ("manifold", "amplitude", "frequency", "offset", "shift")
 
 
+def _phase_probe_clear(model, tries: int = 32) -> np.ndarray:
+    """A probe whose phase shifts keep clear of atan2's ±0.5 turn branch cut."""
+    import torch
+
+    best = None
+    for k in range(tries):
+        x = phase_probe(model, 1, seed=11 + k)
+        with torch.no_grad():
+            s = model.encode(torch.from_numpy(x))[4]
+        margin = float((0.5 - s.abs()).min())
+        if best is None or margin > best[0]:
+            best = (margin, x)
+        if margin > 1e-3:
+            break
+    return best[1]
+
+
 def export_phase(checkpoint, out, version: str = VERSION, notes: str = "") -> list[Path]:
     import torch
 
@@ -217,7 +234,7 @@ def export_phase(checkpoint, out, version: str = VERSION, notes: str = "") -> li
     m, st = load_phase(checkpoint)
     c = m.config
     out = Path(out)
-    probe = phase_probe(m, 1)
+    probe = _phase_probe_clear(m)
     path = export_onnx(PhaseEncoderExport(m), (torch.from_numpy(probe),), out / "phase_encoder.onnx",
                        ["velocity"], list(PHASE_OUTPUTS),
                        {"velocity": {0: "B"}, **{k: {0: "B"} for k in PHASE_OUTPUTS}})
