@@ -123,7 +123,7 @@ def _front_end(g: og.Graph) -> tuple[str, str]:
     return x, og.token_count(g, n, WIN, HOP)
 
 
-def build_features() -> "onnx.ModelProto":  # noqa: F821
+def build_features():
     """waveform -> `logmel` f32 [1, T, 80] (for fitting)."""
     g = og.Graph()
     x, t = _front_end(g)
@@ -132,7 +132,7 @@ def build_features() -> "onnx.ModelProto":  # noqa: F821
     return g.model([og.waveform_input()], [og.features_output("logmel", N_MELS)], "mel_pq_features")
 
 
-def build_quantizer(mean: np.ndarray, std: np.ndarray, codebooks) -> "onnx.ModelProto":  # noqa: F821
+def build_quantizer(mean: np.ndarray, std: np.ndarray, codebooks):
     g = og.Graph()
     x, t = _front_end(g)
     x = og.standardize(g, x, mean, std)
