@@ -2,6 +2,7 @@
 //! export.
 
 pub mod audio;
+pub mod check;
 pub mod discover;
 pub mod problem;
 pub mod resample;
