@@ -2,6 +2,7 @@
 //! normalisation, mirroring and standardisation.
 
 pub mod bvh;
+pub mod canonical;
 pub mod resample;
 pub mod rotation;
 pub mod skeleton;
