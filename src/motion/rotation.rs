@@ -261,6 +261,37 @@ impl Quat {
         q.normalize().canonical()
     }
 
+    /// The rotation nearest to an arbitrary 3×3 matrix (the orthogonal factor of its polar
+    /// decomposition, by Higham's iteration), for matrices such as a network's output that are
+    /// only roughly orthonormal. A singular or reflecting matrix falls back to
+    /// [`from_matrix`](Self::from_matrix) of the matrix as given.
+    pub fn from_matrix_nearest(m: &Mat3) -> Quat {
+        let mut x = *m;
+        for _ in 0..30 {
+            let d = det(&x);
+            if !d.is_finite() || d <= 1e-9 {
+                return Quat::from_matrix(m);
+            }
+            // X ← (X + X⁻ᵀ) / 2; X⁻ᵀ is the cofactor matrix over the determinant.
+            let mut next = x;
+            let mut change = 0.0f64;
+            for r in 0..3 {
+                for c in 0..3 {
+                    let (r1, r2) = ((r + 1) % 3, (r + 2) % 3);
+                    let (c1, c2) = ((c + 1) % 3, (c + 2) % 3);
+                    let cofactor = x[r1][c1] * x[r2][c2] - x[r1][c2] * x[r2][c1];
+                    next[r][c] = 0.5 * (x[r][c] + cofactor / d);
+                    change = change.max((next[r][c] - x[r][c]).abs());
+                }
+            }
+            x = next;
+            if change < 1e-13 {
+                break;
+            }
+        }
+        Quat::from_matrix(&x)
+    }
+
     /// `R v`.
     pub fn rotate(self, v: [f64; 3]) -> [f64; 3] {
         // v' = v + 2w (u × v) + 2 u × (u × v), u the vector part.
@@ -311,6 +342,12 @@ impl Quat {
         let v = (d.x * d.x + d.y * d.y + d.z * d.z).sqrt();
         (2.0 * v.atan2(d.w.abs())).to_degrees()
     }
+}
+
+pub fn det(m: &Mat3) -> f64 {
+    m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+        - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+        + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
 }
 
 pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -532,6 +569,35 @@ mod tests {
         let back = Quat::from_matrix(&m);
         assert!((back.norm() - 1.0).abs() < 1e-12);
         assert!(q.angle_between(back) < 0.05);
+    }
+
+    #[test]
+    fn nearest_rotation_of_a_noisy_or_scaled_matrix() {
+        let q = Quat::from_euler(EulerOrder::ZYX, [40.0, -30.0, 120.0]);
+        let mut m = q.to_matrix();
+        for row in m.iter_mut() {
+            for v in row.iter_mut() {
+                *v *= 1.7;
+            }
+        }
+        assert!(q.angle_between(Quat::from_matrix_nearest(&m)) < 1e-9);
+        let mut noisy = q.to_matrix();
+        noisy[0][1] += 0.05;
+        noisy[1][2] -= 0.04;
+        noisy[2][0] += 0.03;
+        let near = Quat::from_matrix_nearest(&noisy);
+        assert!(q.angle_between(near) < 5.0);
+        // The polar factor is at least as close (Frobenius) as Shepperd's reading.
+        let frob = |a: &Mat3| -> f64 {
+            (0..3)
+                .flat_map(|r| (0..3).map(move |c| (r, c)))
+                .map(|(r, c)| (a[r][c] - noisy[r][c]).powi(2))
+                .sum()
+        };
+        let shepperd = Quat::from_matrix(&noisy).to_matrix();
+        assert!(frob(&near.to_matrix()) <= frob(&shepperd) + 1e-12);
+        let zero = [[0.0; 3]; 3];
+        assert!((Quat::from_matrix_nearest(&zero).norm() - 1.0).abs() < 1e-12);
     }
 
     #[test]
