@@ -11,6 +11,7 @@ use super::audio::{verify_wav, WavInfo};
 use super::discover::{discover, TakeFiles};
 use super::problem::Problem;
 use super::words::{read_words, Word};
+use crate::motion::canonical::JointMap;
 use crate::motion::{bvh, Motion};
 use crate::Result;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -246,33 +247,23 @@ pub fn assess(
     }
 }
 
-/// The canonical joints the skeleton has and lacks, in canonical order.
+/// The canonical joints the skeleton has (as "Spine" or, under another name, "Spine (spine_01)")
+/// and lacks, in canonical order.
 fn canonical_coverage(motion: &Motion) -> (Vec<String>, Vec<String>) {
-    // TODO(motion::canonical): use JointMap once it lands.
-    const CANONICAL: [&str; 15] = [
-        "Spine",
-        "Spine1",
-        "Spine2",
-        "Spine3",
-        "Neck",
-        "Neck1",
-        "Head",
-        "RightShoulder",
-        "RightArm",
-        "RightForeArm",
-        "RightHand",
-        "LeftShoulder",
-        "LeftArm",
-        "LeftForeArm",
-        "LeftHand",
-    ];
-    let (found, missing): (Vec<&str>, Vec<&str>) = CANONICAL
-        .iter()
-        .partition(|name| motion.skeleton.find(name).is_some());
-    (
-        found.into_iter().map(String::from).collect(),
-        missing.into_iter().map(String::from).collect(),
-    )
+    let map = JointMap::resolve(&motion.skeleton);
+    let found = map
+        .found(&motion.skeleton)
+        .into_iter()
+        .map(|(canonical, joint)| {
+            if canonical == joint {
+                canonical.to_owned()
+            } else {
+                format!("{canonical} ({joint})")
+            }
+        })
+        .collect();
+    let missing = map.missing().into_iter().map(String::from).collect();
+    (found, missing)
 }
 
 /// A progress bar over takes on stderr (hidden when stderr is not a terminal).
