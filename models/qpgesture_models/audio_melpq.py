@@ -156,7 +156,7 @@ def _runner(model):
 # --- fitting -------------------------------------------------------------------------------
 
 def fit(audio: apq.AudioSet, out: Path, seed: int = 0, val_fraction: float = 0.1,
-        algorithm: str = "minibatch", max_frames: int = 200_000) -> dict:
+        algorithm: str = "minibatch", max_frames: int = 200_000, k: int = K) -> dict:
     import onnx
 
     out.mkdir(parents=True, exist_ok=True)
@@ -165,7 +165,7 @@ def fit(audio: apq.AudioSet, out: Path, seed: int = 0, val_fraction: float = 0.1
     xtr = np.concatenate([apq.run_long(feats, w, WIN, HOP) for w in train if len(w) >= WIN], 0)
     xva = [apq.run_long(feats, w, WIN, HOP) for w in val if len(w) >= WIN]
     mean, std = apq.fit_standardization(xtr)
-    books = apq.fit_codebooks((xtr - mean) / std, SPLITS, K, seed, algorithm, max_frames)
+    books = apq.fit_codebooks((xtr - mean) / std, SPLITS, k, seed, algorithm, max_frames)
 
     model = build_quantizer(mean, std, books)
     path = out / "audio_quantizer.onnx"
@@ -174,8 +174,8 @@ def fit(audio: apq.AudioSet, out: Path, seed: int = 0, val_fraction: float = 0.1
     tva = np.concatenate([apq.run_long(quant, w, WIN, HOP) for w in val if len(w) >= WIN], 0)
     ttr = np.concatenate([apq.run_long(quant, w, WIN, HOP) for w in train if len(w) >= WIN], 0)
     xva_s = (np.concatenate(xva, 0) - mean) / std
-    metrics = {"held_out": apq.code_metrics(tva, [K, K]),
-               "train": apq.code_metrics(ttr, [K, K]),
+    metrics = {"held_out": apq.code_metrics(tva, [k, k]),
+               "train": apq.code_metrics(ttr, [k, k]),
                "held_out_relative_distortion": apq.distortion(xva_s, tva, books, SPLITS),
                "held_out_minutes": round(sum(map(len, val)) / SR / 60, 3),
                "train_minutes": round(sum(map(len, train)) / SR / 60, 3),
@@ -186,7 +186,7 @@ def fit(audio: apq.AudioSet, out: Path, seed: int = 0, val_fraction: float = 0.1
 
     probe = apq.pick_probe(std_feats, books, SPLITS, SR, seed=seed)
     apq.write_quantizer_card(
-        path, name=NAME, kind="mel-pq", groups=[K, K], hop=HOP, rf=WIN, data=audio.data,
+        path, name=NAME, kind="mel-pq", groups=[k, k], hop=HOP, rf=WIN, data=audio.data,
         config={"seed": seed, "algorithm": algorithm, "max_frames": max_frames,
                 "val_fraction": val_fraction, "window": "hann (periodic)", "win": WIN,
                 "n_fft": N_FFT, "n_mels": N_MELS, "fmin": F_MIN, "fmax": F_MAX,
@@ -213,6 +213,7 @@ def register(sub) -> None:
 def add_fit_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--codes", type=int, default=K, help=f"codes per group (default {K})")
     p.add_argument("--val-fraction", type=float, default=0.1,
                    help="tail of every take held out for the metrics (default 0.1)")
     p.add_argument("--algorithm", choices=["minibatch", "full"], default="minibatch",
@@ -237,7 +238,7 @@ def load_audio(args) -> apq.AudioSet:
 def run(args) -> int:
     s = load_audio(args)
     m = fit(s, Path(args.out), seed=args.seed, val_fraction=args.val_fraction,
-            algorithm=args.algorithm, max_frames=args.max_frames)
+            algorithm=args.algorithm, max_frames=args.max_frames, k=args.codes)
     h = m["held_out"]
     print(f"mel-pq: {s.minutes:.1f} min of audio; held-out usage/perplexity "
           f"g0 {h['group0']['usage']:.2f}/{h['group0']['perplexity']:.1f}, "

@@ -163,7 +163,7 @@ def _runner(model):
 
 
 def fit(audio: apq.AudioSet, out: Path, seed: int = 0, val_fraction: float = 0.1,
-        algorithm: str = "minibatch", max_frames: int = 200_000) -> dict:
+        algorithm: str = "minibatch", max_frames: int = 200_000, k: int = K) -> dict:
     import onnx
 
     out.mkdir(parents=True, exist_ok=True)
@@ -176,7 +176,7 @@ def fit(audio: apq.AudioSet, out: Path, seed: int = 0, val_fraction: float = 0.1
                              f" s / {RF / SR / val_fraction:.1f} s for training / held-out frames")
     xtr, xva = np.concatenate(xtr, 0), np.concatenate(xva, 0)
     mean, std = apq.fit_standardization(xtr)
-    books = apq.fit_codebooks((xtr - mean) / std, SPLITS, K, seed, algorithm, max_frames)
+    books = apq.fit_codebooks((xtr - mean) / std, SPLITS, k, seed, algorithm, max_frames)
 
     model = build_quantizer(mean, std, books)
     path = out / "audio_quantizer.onnx"
@@ -184,8 +184,8 @@ def fit(audio: apq.AudioSet, out: Path, seed: int = 0, val_fraction: float = 0.1
     quant = _runner(model)
     tva = np.concatenate([apq.run_long(quant, w, RF, HOP) for w in val if len(w) >= RF], 0)
     ttr = np.concatenate([apq.run_long(quant, w, RF, HOP) for w in train if len(w) >= RF], 0)
-    metrics = {"held_out": apq.code_metrics(tva, [K, K]),
-               "train": apq.code_metrics(ttr, [K, K]),
+    metrics = {"held_out": apq.code_metrics(tva, [k, k]),
+               "train": apq.code_metrics(ttr, [k, k]),
                "held_out_relative_distortion": apq.distortion((xva - mean) / std, tva, books, SPLITS),
                "held_out_minutes": round(sum(map(len, val)) / SR / 60, 3),
                "train_minutes": round(sum(map(len, train)) / SR / 60, 3),
@@ -193,7 +193,7 @@ def fit(audio: apq.AudioSet, out: Path, seed: int = 0, val_fraction: float = 0.1
     probe = apq.pick_probe(lambda w: (feats(w) - mean) / std, books, SPLITS, RF + 7 * HOP,
                            seed=seed, tries=10)
     apq.write_quantizer_card(
-        path, name=NAME, kind="oww-kmeans", groups=[K, K], hop=HOP, rf=RF, data=audio.data,
+        path, name=NAME, kind="oww-kmeans", groups=[k, k], hop=HOP, rf=RF, data=audio.data,
         config={"seed": seed, "algorithm": algorithm, "max_frames": max_frames,
                 "val_fraction": val_fraction, "front_end": "openwakeword==0.5.1 "
                 "melspectrogram.onnx + embedding_model.onnx (top-db clip removed)",
@@ -218,7 +218,7 @@ def register(sub) -> None:
 def run(args) -> int:
     s = load_audio(args)
     m = fit(s, Path(args.out), seed=args.seed, val_fraction=args.val_fraction,
-            algorithm=args.algorithm, max_frames=args.max_frames)
+            algorithm=args.algorithm, max_frames=args.max_frames, k=args.codes)
     h = m["held_out"]
     print(f"oww-kmeans: {s.minutes:.1f} min of audio; held-out usage/perplexity "
           f"g0 {h['group0']['usage']:.2f}/{h['group0']['perplexity']:.1f}, "

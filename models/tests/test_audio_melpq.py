@@ -88,14 +88,14 @@ def test_stream_chunks_equal_batch(fitted):
 def test_fit_writes_card(tmp_path):
     takes = [speechlike(3.0, 11), speechlike(2.5, 12)]
     s = apq.AudioSet(takes, ["a", "b"], [{"name": "synthetic-test", "seed": 1, "sha256": "0"}])
-    m = mp.fit(s, tmp_path, seed=3, max_frames=4000)
+    m = mp.fit(s, tmp_path, seed=3, max_frames=4000, k=48)
     card = cards.check_card(tmp_path / "audio_quantizer.json")
     p = card["params"]
     assert card["role"] == "audio_quantizer" and card["name"] == "mel-pq"
     assert (p["kind"], p["groups"], p["hop"], p["receptive_field"], p["token_rate"]) == \
-        ("mel-pq", [320, 320], 160, 400, 100)
+        ("mel-pq", [48, 48], 160, 400, 100)
     assert card["probe"]["outputs"]["tokens"]["shape"] == [1, 98, 2]
     for g in ("group0", "group1"):
-        assert 1.0 <= m["held_out"][g]["perplexity"] <= 320
+        assert 1.0 <= m["held_out"][g]["perplexity"] <= 48
         assert 0 < m["held_out"][g]["usage"] <= 1
     assert json.loads((tmp_path / "audio_quantizer.json").read_text())["training"]["metrics"]

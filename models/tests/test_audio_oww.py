@@ -78,10 +78,10 @@ def test_stream_chunks_equal_batch(quant):
 
 
 def test_fit_writes_card(tmp_path):
-    s = apq.AudioSet([speechlike(40.0, 25)], ["a"], [{"name": "synthetic-test", "sha256": "0"}])
-    m = ow.fit(s, tmp_path, seed=1)
+    s = apq.AudioSet([speechlike(16.0, 25)], ["a"], [{"name": "synthetic-test", "sha256": "0"}])
+    m = ow.fit(s, tmp_path, seed=1, k=24)
     card = cards.check_card(tmp_path / "audio_quantizer.json")
     p = card["params"]
     assert (p["kind"], p["groups"], p["hop"], p["receptive_field"], p["token_rate"]) == \
-        ("oww-kmeans", [320, 320], 1280, 12512, 12.5)
-    assert 1.0 <= m["held_out"]["group0"]["perplexity"] <= 320
+        ("oww-kmeans", [24, 24], 1280, 12512, 12.5)
+    assert 1.0 <= m["held_out"]["group0"]["perplexity"] <= 24
