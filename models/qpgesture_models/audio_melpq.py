@@ -191,13 +191,13 @@ def fit(audio: apq.AudioSet, out: Path, seed: int = 0, val_fraction: float = 0.1
                 "val_fraction": val_fraction, "window": "hann (periodic)", "win": WIN,
                 "n_fft": N_FFT, "n_mels": N_MELS, "fmin": F_MIN, "fmax": F_MAX,
                 "mel_scale": "slaney", "mel_norm": "slaney", "log_eps": EPS,
-                "groups_dims": [list(s) for s in SPLITS]},
+                "groups_dims": [list(s) for s in SPLITS], "features": "logmel80",
+                "mean": mean, "std": std},
         metrics=metrics,
         notes="log-mel (25 ms Hann, 10 ms hop, 80 Slaney mels 0-8 kHz, log(1e-6 + x)), "
               "standardised per band with training constants, product-quantized as mel bands "
               "0-39 and 40-79, 320 k-means centroids each; all in the graph.",
-        probe=probe,
-        extra_params={"features": "logmel80", "mean": mean, "std": std})
+        probe=probe)
     return metrics
 
 

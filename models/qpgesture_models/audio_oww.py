@@ -197,11 +197,12 @@ def fit(audio: apq.AudioSet, out: Path, seed: int = 0, val_fraction: float = 0.1
         config={"seed": seed, "algorithm": algorithm, "max_frames": max_frames,
                 "val_fraction": val_fraction, "front_end": "openwakeword==0.5.1 "
                 "melspectrogram.onnx + embedding_model.onnx (top-db clip removed)",
-                "groups_dims": [list(s) for s in SPLITS]},
+                "groups_dims": [list(s) for s in SPLITS], "features": "oww-embedding96",
+                "mean": mean, "std": std},
         metrics=metrics,
         notes="openwakeword 0.5.1's speech embedding (96 dims / 80 ms), standardised, "
               "product-quantized as dims 0-47 and 48-95, 320 k-means centroids each.",
-        probe=probe, extra_params={"features": "oww-embedding96"})
+        probe=probe)
     return metrics
 
 

@@ -154,8 +154,9 @@ def split_tail(s: AudioSet, val_fraction: float = 0.1) -> tuple[list[np.ndarray]
 
 def stream(run: Callable[[np.ndarray], np.ndarray], wave_: np.ndarray, chunks: Sequence[int],
            rf: int, hop: int) -> np.ndarray:
-    """What the Rust stream does: append each chunk to a buffer; whenever it holds >= rf
-    samples run the graph on it and drop the `T*hop` samples whose tokens are out. Returns the
+    """What the Rust stream (src/models/audio.rs) does: append each chunk to a buffer; whenever
+    it holds >= rf samples, run the graph on the `(T-1)*hop + rf` samples that its T tokens need
+    and drop the first `T*hop`. Returns the
     concatenated outputs (along axis 1 of `run`'s [1, T, ...] results)."""
     buf = np.zeros(0, np.float32)
     outs, pos = [], 0
@@ -165,9 +166,9 @@ def stream(run: Callable[[np.ndarray], np.ndarray], wave_: np.ndarray, chunks: S
         buf = np.concatenate([buf, wave_[pos:pos + c]])
         pos += c
         if len(buf) >= rf:
-            y = run(buf[None, :])
-            t = y.shape[1]
-            assert t == (len(buf) - rf) // hop + 1, (t, len(buf))
+            t = (len(buf) - rf) // hop + 1
+            y = run(buf[None, :(t - 1) * hop + rf])  # just the samples the t tokens need
+            assert y.shape[1] == t, (y.shape, len(buf))
             outs.append(y[0])
             buf = buf[t * hop:]
     if pos < len(wave_):
@@ -251,13 +252,12 @@ def distortion(x: np.ndarray, tokens: np.ndarray, codebooks: Sequence[np.ndarray
 
 def write_quantizer_card(onnx_path: Path, *, name: str, kind: str, groups: Sequence[int],
                          hop: int, rf: int, data: list[dict], config: dict, metrics: dict,
-                         notes: str, probe: np.ndarray, extra_params: dict | None = None) -> Path:
+                         notes: str, probe: np.ndarray) -> Path:
     from . import cards
 
     rate = SAMPLE_RATE // hop if SAMPLE_RATE % hop == 0 else SAMPLE_RATE / hop
     params = {"kind": kind, "sample_rate": SAMPLE_RATE, "groups": list(groups), "hop": hop,
               "receptive_field": rf, "token_rate": rate}
-    params.update(extra_params or {})
     return cards.write_card(
         onnx_path, name=name, role="audio_quantizer", version="0.1.0",
         inputs=[cards.spec("waveform", "float32", [1, "N"])],

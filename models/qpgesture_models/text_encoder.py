@@ -241,7 +241,7 @@ def export(out: Path, weights: str = "fp32", src: Path | None = None) -> dict:
                 for n in ("input_ids", "attention_mask", "token_type_ids")],
         outputs=[cards.spec("sentence_embedding", "float32", ["B", DIM])],
         params={"dim": DIM, "max_tokens": max_tokens, "tokenizer": "tokenizer.json",
-                "pooling": "mean", "normalized": True, "weights": weights,
+                "pooling": "mean", "normalized": True,
                 "reference": {"sentences": REFERENCE_SENTENCES,
                               "embeddings": [[float(v) for v in row] for row in ref]}},
         training=cards.training_section(
