@@ -83,3 +83,17 @@ def test_real_takes():
     zeggs = apq.read_wav(SHARED / "zeggs" / "067_Speech_2_x_1_0.wav")  # 16 kHz int16
     for x in (beat, zeggs):
         assert len(x) > 30 * 16000 and 0.01 < np.abs(x).max() <= 1.0
+
+
+def test_cli_commands_registered():
+    from qpgesture_models import cli
+
+    p = cli.build_parser()
+    a = p.parse_args(["fit-mel-pq", "--wav", "x.wav", "--out", "o", "--seed", "2"])
+    assert a.seed == 2 and a.codes == 320 and a.func.__module__.endswith("audio_melpq")
+    a = p.parse_args(["fit-oww-kmeans", "--tensors", "t.safetensors", "--out", "o"])
+    assert a.func.__module__.endswith("audio_oww")
+    a = p.parse_args(["export-vq-wav2vec", "--checkpoint", "c.pt", "--out", "o"])
+    assert a.context_frames == 0 and a.func.__module__.endswith("vq_wav2vec")
+    a = p.parse_args(["export-text-encoder", "--out", "o"])
+    assert a.weights == "fp32" and a.func.__module__.endswith("text_encoder")
