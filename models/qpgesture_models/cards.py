@@ -201,14 +201,14 @@ def write_card(
 
 
 def dumps(obj: Any) -> str:
-    """Indented JSON with every list of numbers on one line (probe data, mean, std)."""
+    """Indented JSON with every list of scalars on one line (shapes, probe data, mean, std)."""
     lists: list[list] = []
 
     def walk(x):
         if isinstance(x, dict):
             return {k: walk(v) for k, v in x.items()}
         if isinstance(x, list):
-            if len(x) > 4 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in x):
+            if x and all(v is None or isinstance(v, (int, float, str, bool)) for v in x):
                 lists.append(x)
                 return f"@@list{len(lists) - 1}@@"
             return [walk(v) for v in x]
@@ -276,7 +276,13 @@ def _jsonable(x: Any) -> Any:
     if isinstance(x, (list, tuple)):
         return [_jsonable(v) for v in x]
     if isinstance(x, np.ndarray):
+        if x.dtype == np.float32:  # shortest decimals that read back as the same float32
+            flat = np.empty(x.size, dtype=object)
+            flat[:] = [float(str(v)) for v in x.reshape(-1)]
+            return flat.reshape(x.shape).tolist()
         return _jsonable(x.tolist())
+    if isinstance(x, np.float32):
+        return float(str(x))
     if isinstance(x, np.generic):
         return x.item()
     if isinstance(x, Path):
