@@ -203,9 +203,9 @@ def fit(audio: apq.AudioSet, out: Path, seed: int = 0, val_fraction: float = 0.1
 
 def register(sub) -> None:
     p = sub.add_parser("fit-mel-pq", help="fit the mel-pq audio quantizer and export it to ONNX")
-    src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--wav", nargs="+", metavar="DIR_OR_FILE", help="WAV files or folders")
-    src.add_argument("--tensors", metavar="FILE", help="training-tensors file (its `audio`)")
+    p.add_argument("--wav", nargs="+", metavar="DIR_OR_FILE",
+                   help="WAV files or folders (with --tensors: added to its audio)")
+    p.add_argument("--tensors", metavar="FILE", help="training-tensors file (its `audio`)")
     add_fit_args(p)
     p.set_defaults(func=run)
 
@@ -226,13 +226,26 @@ def add_fit_args(p: argparse.ArgumentParser) -> None:
 
 
 def load_audio(args) -> apq.AudioSet:
-    s = apq.load_tensors(args.tensors) if args.tensors else apq.load_wavs(args.wav)
-    for d in s.data:
+    """--tensors and/or --wav; `--data-name`/`--data-seed` describe the tensors' corpus (or the
+    WAV files when alone) in the card."""
+    if not args.tensors and not args.wav:
+        raise SystemExit("give --tensors FILE and/or --wav DIR_OR_FILE...")
+    sets = []
+    if args.tensors:
+        sets.append(apq.load_tensors(args.tensors))
         if args.data_name:
-            d["name"] = args.data_name
+            sets[0].data[0]["name"] = args.data_name
         if args.data_seed is not None:
-            d["seed"] = args.data_seed
-    return s
+            sets[0].data[0]["seed"] = args.data_seed
+    if args.wav:
+        w = apq.load_wavs(args.wav)
+        if not args.tensors and args.data_name:
+            w.data[0]["name"] = args.data_name
+        if not args.tensors and args.data_seed is not None:
+            w.data[0]["seed"] = args.data_seed
+        sets.append(w)
+    return apq.AudioSet([t for s in sets for t in s.takes], [n for s in sets for n in s.names],
+                        [d for s in sets for d in s.data])
 
 
 def run(args) -> int:

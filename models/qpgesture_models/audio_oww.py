@@ -209,9 +209,9 @@ def fit(audio: apq.AudioSet, out: Path, seed: int = 0, val_fraction: float = 0.1
 def register(sub) -> None:
     p = sub.add_parser("fit-oww-kmeans",
                        help="fit k-means on openwakeword's speech embedding, export to ONNX")
-    src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--wav", nargs="+", metavar="DIR_OR_FILE", help="WAV files or folders")
-    src.add_argument("--tensors", metavar="FILE", help="training-tensors file (its `audio`)")
+    p.add_argument("--wav", nargs="+", metavar="DIR_OR_FILE",
+                   help="WAV files or folders (with --tensors: added to its audio)")
+    p.add_argument("--tensors", metavar="FILE", help="training-tensors file (its `audio`)")
     add_fit_args(p)
     p.set_defaults(func=run)
 

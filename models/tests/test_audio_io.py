@@ -97,3 +97,21 @@ def test_cli_commands_registered():
     assert a.context_frames == 0 and a.func.__module__.endswith("vq_wav2vec")
     a = p.parse_args(["export-text-encoder", "--out", "o"])
     assert a.weights == "fp32" and a.func.__module__.endswith("text_encoder")
+
+
+def test_tensors_and_wavs_together(tmp_path):
+    import argparse
+
+    from safetensors.numpy import save_file
+
+    from qpgesture_models.audio_melpq import load_audio
+
+    save_file({"audio": np.zeros(50, np.float32), "take_audio": np.array([[0, 50]], np.int64)},
+              str(tmp_path / "t.safetensors"), metadata={"takes": json.dumps([{"name": "s"}])})
+    write_wav(tmp_path / "w.wav", np.zeros(30, "<i2").tobytes(), 1, 1, 16000, 16)
+    a = argparse.Namespace(tensors=str(tmp_path / "t.safetensors"), wav=[str(tmp_path / "w.wav")],
+                           data_name="synthetic", data_seed=7)
+    s = load_audio(a)
+    assert [len(t) for t in s.takes] == [50, 30] and s.names == ["s", "w"]
+    assert s.data[0]["name"] == "synthetic" and s.data[0]["seed"] == 7
+    assert s.data[1]["name"] == "wav files"
