@@ -3,12 +3,22 @@
 
 pub mod bvh;
 pub mod canonical;
+pub mod features;
+pub mod mean;
+pub mod mirror;
 pub mod resample;
 pub mod rotation;
 pub mod skeleton;
+pub mod standardize;
 
-pub use rotation::{Axis, EulerOrder, Quat};
+pub use canonical::{JointMap, Resolved, CANONICAL_JOINTS};
+pub use features::{apply_features, features, rotational_velocity, Frame, FRAME_DIM};
+pub use mean::mean_pose;
+pub use mirror::{mirror, MirrorMap};
+pub use resample::resample;
+pub use rotation::{Axis, EulerOrder, Mat3, Quat};
 pub use skeleton::{Channel, Joint, Skeleton};
+pub use standardize::Standardizer;
 
 /// One frame: per joint (in skeleton order) its local translation and local rotation.
 /// A joint without position channels has its offset as translation.
