@@ -69,7 +69,7 @@ impl VqvaeEncoder {
     /// and gives that many times fewer codes.
     pub fn encode(&self, frames: &[Frame]) -> Result<Vec<u32>> {
         let down = self.params.downsample;
-        if frames.is_empty() || frames.len() % down != 0 {
+        if frames.is_empty() || !frames.len().is_multiple_of(down) {
             return Err(Error::invalid(format!(
                 "VQ-VAE encode needs a positive multiple of {down} frames, got {}",
                 frames.len()
