@@ -2,7 +2,10 @@
 
 use std::path::PathBuf;
 
-use qpgesture::motion::{bvh, Motion};
+use qpgesture::motion::{
+    apply_features, bvh, features, mean_pose, mirror, resample, rotational_velocity, JointMap,
+    MirrorMap, Motion, CANONICAL_JOINTS, FRAME_DIM,
+};
 
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data");
 
@@ -79,6 +82,115 @@ fn check_round_trip(take: &Take) {
     assert!(worst < 1e-4, "{}: {worst} degrees", take.file);
 }
 
+fn check_canonical_joints(take: &Take) {
+    let Some(motion) = load(take) else { return };
+    let map = JointMap::resolve(&motion.skeleton);
+    assert!(
+        map.missing().is_empty(),
+        "{}: missing {:?}",
+        take.file,
+        map.missing()
+    );
+    let found = map.found(&motion.skeleton);
+    let names: Vec<&str> = found.iter().map(|(_, joint)| *joint).collect();
+    assert_eq!(names, CANONICAL_JOINTS, "{}", take.file);
+}
+
+fn check_resample(take: &Take) {
+    let Some(motion) = load(take) else { return };
+    let r = resample(&motion, 60.0);
+    let want = take.frames as f64 / take.fps * 60.0;
+    assert_eq!(r.fps, 60.0);
+    assert!(
+        (r.frames.len() as f64 - want).abs() <= 0.5,
+        "{}: {}",
+        take.file,
+        r.frames.len()
+    );
+    assert!((r.duration() - motion.duration()).abs() < 1.0 / 60.0);
+    // Every source frame reappears (15 and 30 divide 60).
+    let step = (60.0 / take.fps) as usize;
+    for (k, pose) in motion.frames.iter().enumerate().step_by(97) {
+        for (a, b) in pose.rotations.iter().zip(&r.frames[k * step].rotations) {
+            assert!(a.angle_between(*b) < 1e-9);
+        }
+    }
+}
+
+fn check_features(take: &Take) {
+    let Some(motion) = load(take) else { return };
+    let map = JointMap::resolve(&motion.skeleton);
+    let r = resample(&motion, 60.0);
+    let f = features(&r, &map).unwrap();
+    assert_eq!(f.len(), r.frames.len());
+    assert!(f
+        .iter()
+        .all(|frame| frame.len() == FRAME_DIM && frame.iter().all(|v| v.is_finite())));
+    // Each 3x3 block is a rotation: rows of unit length.
+    for frame in f.iter().step_by(101) {
+        for slot in 0..15 {
+            for row in 0..3 {
+                let n: f32 = (0..3).map(|c| frame[9 * slot + 3 * row + c].powi(2)).sum();
+                assert!((n - 1.0).abs() < 1e-5);
+            }
+        }
+    }
+    let v = rotational_velocity(&f, 60.0);
+    assert_eq!(v.len(), f.len());
+    assert!(v.iter().flatten().all(|x| x.is_finite()));
+    // The frames write back into poses that give the same features.
+    let base = mean_pose(&r.frames).unwrap();
+    let poses = apply_features(&r.skeleton, &map, &f[..120], &base).unwrap();
+    let back = features(
+        &Motion {
+            skeleton: r.skeleton.clone(),
+            fps: 60.0,
+            frames: poses,
+        },
+        &map,
+    )
+    .unwrap();
+    let worst = f
+        .iter()
+        .zip(&back)
+        .flat_map(|(a, b)| a.iter().zip(b.iter()).map(|(x, y)| (x - y).abs()))
+        .fold(0.0f32, f32::max);
+    assert!(worst < 1e-4, "{}: {worst}", take.file);
+}
+
+fn check_mirror(take: &Take) {
+    let Some(motion) = load(take) else { return };
+    let map = MirrorMap::new(&motion.skeleton);
+    let names = |(a, b): (usize, usize)| {
+        (
+            motion.skeleton.joints[a].name.as_str(),
+            motion.skeleton.joints[b].name.as_str(),
+        )
+    };
+    let pairs: Vec<(&str, &str)> = map.pairs().into_iter().map(names).collect();
+    for side in ["Shoulder", "Arm", "ForeArm", "Hand"] {
+        let pair = (format!("Right{side}"), format!("Left{side}"));
+        assert!(
+            pairs
+                .iter()
+                .any(|(a, b)| (*a, *b) == (pair.0.as_str(), pair.1.as_str())
+                    || (*a, *b) == (pair.1.as_str(), pair.0.as_str())),
+            "{}: {side} not paired",
+            take.file
+        );
+    }
+    println!(
+        "{}: {} mirror pairs, skeleton asymmetry {:.4}",
+        take.file,
+        pairs.len(),
+        map.asymmetry(&motion.skeleton)
+    );
+    let once = mirror(&motion);
+    assert_ne!(once.frames, motion.frames);
+    let twice = mirror(&once);
+    assert_eq!(twice.frames, motion.frames, "{}", take.file);
+}
+
 #[test]
 fn beat_take_reads_with_its_counts() {
     check_counts(&BEAT);
@@ -117,4 +229,28 @@ fn frames_line_over_fewer_lines_warns_and_counts_the_lines() {
     assert_eq!(motion.fps, 120.0);
     assert_eq!(warnings.len(), 1, "{warnings:?}");
     assert!(warnings[0].contains("7669") && warnings[0].contains("957"));
+}
+
+#[test]
+fn both_takes_have_the_15_canonical_joints() {
+    check_canonical_joints(&BEAT);
+    check_canonical_joints(&ZEGGS);
+}
+
+#[test]
+fn both_takes_resample_to_60_fps() {
+    check_resample(&BEAT);
+    check_resample(&ZEGGS);
+}
+
+#[test]
+fn both_takes_give_finite_features() {
+    check_features(&BEAT);
+    check_features(&ZEGGS);
+}
+
+#[test]
+fn both_takes_mirrored_twice_are_unchanged() {
+    check_mirror(&BEAT);
+    check_mirror(&ZEGGS);
 }
