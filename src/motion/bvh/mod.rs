@@ -261,4 +261,19 @@ Frame Time: 0.0333333
         }
         assert!(parse("", p()).is_err());
     }
+
+    #[test]
+    fn degenerate_hierarchies_are_errors() {
+        let deep = format!(
+            "HIERARCHY\nROOT a\n{{\nOFFSET 0 0 0\nCHANNELS 3 Xrotation Yrotation Zrotation\n{}",
+            "JOINT j\n{\nOFFSET 0 1 0\n".repeat(10_000)
+        );
+        let (_, message) = parse_err(&deep);
+        assert!(message.contains("deeper"), "{message}");
+        let no_channels = "HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nCHANNELS 0\n}\nMOTION\nFrames: 99999999999\nFrame Time: 0.1\n";
+        let (_, message) = parse_err(no_channels);
+        assert!(message.contains("no channels"), "{message}");
+        let (_, message) = parse_err("HIERARCHY\nMOTION\nFrames: 0\nFrame Time: 0.1\n");
+        assert!(message.contains("no joints"), "{message}");
+    }
 }

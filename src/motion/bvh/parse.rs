@@ -127,6 +127,9 @@ fn parse_number(t: &str) -> Option<f64> {
     t.parse::<f64>().ok().filter(|v| v.is_finite())
 }
 
+/// Deeper nesting than any real rig, and shallow enough for the recursion's stack.
+const MAX_DEPTH: usize = 256;
+
 fn parse_hierarchy(tokens: &mut Tokens<'_>, warnings: &mut Vec<String>) -> Result<Skeleton> {
     tokens.expect("HIERARCHY")?;
     let mut skeleton = Skeleton::default();
@@ -135,7 +138,7 @@ fn parse_hierarchy(tokens: &mut Tokens<'_>, warnings: &mut Vec<String>) -> Resul
             return Err(tokens.error("file ends before the MOTION section"));
         };
         if t.eq_ignore_ascii_case("ROOT") {
-            parse_joint(tokens, &mut skeleton, None, warnings)?;
+            parse_joint(tokens, &mut skeleton, None, 0, warnings)?;
         } else if t.eq_ignore_ascii_case("MOTION") {
             break;
         } else {
@@ -145,6 +148,9 @@ fn parse_hierarchy(tokens: &mut Tokens<'_>, warnings: &mut Vec<String>) -> Resul
     if skeleton.joints.is_empty() {
         return Err(tokens.error("the hierarchy has no joints"));
     }
+    if skeleton.channel_count() == 0 {
+        return Err(tokens.error("the hierarchy has no channels"));
+    }
     Ok(skeleton)
 }
 
@@ -153,8 +159,12 @@ fn parse_joint(
     tokens: &mut Tokens<'_>,
     skeleton: &mut Skeleton,
     parent: Option<usize>,
+    depth: usize,
     warnings: &mut Vec<String>,
 ) -> Result<()> {
+    if depth > MAX_DEPTH {
+        return Err(tokens.error(format!("joints nested deeper than {MAX_DEPTH}")));
+    }
     let mut rest = tokens.rest_of_line().to_vec();
     let brace_on_line = rest.last() == Some(&"{");
     if brace_on_line {
@@ -195,7 +205,7 @@ fn parse_joint(
             skeleton.joints[index].channels = parse_channels(tokens)?;
             has_channels = true;
         } else if t.eq_ignore_ascii_case("JOINT") {
-            parse_joint(tokens, skeleton, Some(index), warnings)?;
+            parse_joint(tokens, skeleton, Some(index), depth + 1, warnings)?;
         } else if t.eq_ignore_ascii_case("End") {
             tokens.expect("Site")?;
             tokens.expect("{")?;
@@ -324,9 +334,6 @@ fn parse_frames(
     path: &Path,
 ) -> Result<Vec<Pose>> {
     let n_channels = skeleton.channel_count();
-    if n_channels == 0 {
-        return Ok(vec![Motion::rest_pose(skeleton); declared]);
-    }
     let mut frames = Vec::with_capacity(declared.min(1 << 20));
     let mut values = Vec::with_capacity(n_channels);
     for (n, line) in lines {
