@@ -58,8 +58,10 @@ pub fn run(args: CorpusArgs) -> crate::Result<ExitCode> {
             out,
             no_mirror,
         } => {
-            let _ = (dir, out, no_mirror);
-            Err(crate::Error::Internal("export: not built yet".into()))
+            let options = crate::corpus::export::ExportOptions { mirror: !no_mirror };
+            let summary = crate::corpus::export::export(&dir, &out, &options)?;
+            emit(&format!("{summary}\n"))?;
+            Ok(ExitCode::SUCCESS)
         }
     }
 }

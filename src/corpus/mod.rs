@@ -4,6 +4,7 @@
 pub mod audio;
 pub mod check;
 pub mod discover;
+pub mod export;
 pub mod problem;
 pub mod resample;
 pub mod words;
