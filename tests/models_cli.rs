@@ -94,3 +94,23 @@ fn missing_models_are_named_with_what_makes_them() {
     assert!(out.contains("FAIL: no model cards found"), "{out}");
     assert!(out.contains("fit-mel-pq"), "{out}");
 }
+
+#[test]
+fn a_missing_directory_is_not_found() {
+    let o = check(Path::new("/nonexistent/qpgesture-models"));
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("no such models directory"), "{err}");
+}
+
+#[test]
+fn a_missing_onnx_runtime_says_what_to_run() {
+    let o = Command::new(env!("CARGO_BIN_EXE_qpgesture"))
+        .args(["models", "check", FIXTURES])
+        .env("QPGESTURE_ORT_LIB", "/nonexistent/libonnxruntime.so")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("scripts/fetch_onnxruntime.sh"), "{err}");
+}

@@ -104,3 +104,51 @@ proptest! {
         prop_assert_eq!(streamed(&samples, sizes.iter().copied().cycle().take(n + 1)), batch);
     }
 }
+
+/// The same on the default models' quantizer (`mel-pq` once it is trained and committed; any
+/// `QPGESTURE_MODELS` directory), on 8 s of a speech-like synthetic signal.
+#[test]
+fn the_default_quantizer_streams_exactly() {
+    let card = qpgesture::models::set::card_path(
+        &qpgesture::models::default_dir(),
+        qpgesture::models::Role::AudioQuantizer,
+    );
+    if !card.is_file() {
+        eprintln!(
+            "skipped: {} is absent (the default models are trained and committed in models/default)",
+            card.display()
+        );
+        return;
+    }
+    let q = AudioQuantizer::load(&card, &SessionConfig::default()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(42);
+    let n = 8 * 16_000;
+    // Voiced stretches (a gliding harmonic tone under a syllable-rate envelope) and noise.
+    let samples: Vec<f32> = (0..n)
+        .map(|i| {
+            let t = i as f32 / 16_000.0;
+            let f0 = 120.0 + 40.0 * (0.7 * t).sin();
+            let voiced: f32 = (1..6)
+                .map(|h| (std::f32::consts::TAU * f0 * h as f32 * t).sin() / h as f32)
+                .sum();
+            let env = (std::f32::consts::TAU * 4.0 * t).sin().max(0.0);
+            0.3 * env * voiced + 0.02 * rng.random_range(-1.0f32..1.0)
+        })
+        .collect();
+    let batch = q.quantize(&samples).unwrap();
+    assert_eq!(batch.len(), q.token_count(n));
+    let distinct: HashSet<u64> = batch.iter().map(|t| q.symbol(t).unwrap()).collect();
+    assert!(distinct.len() >= 2, "the signal gives a single symbol");
+    for (seed, max) in [(1u64, 37usize), (2, 1_000), (3, 20_000)] {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut stream = q.stream();
+        let mut tokens = Vec::new();
+        let mut at = 0;
+        while at < n {
+            let size = rng.random_range(1..=max).min(n - at);
+            tokens.extend(stream.push(&samples[at..at + size]).unwrap());
+            at += size;
+        }
+        assert_eq!(tokens, batch, "{}: chunks up to {max}", card.display());
+    }
+}

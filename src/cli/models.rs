@@ -64,11 +64,14 @@ pub fn render(report: &DirCheck) -> String {
     } else if report.ok() {
         format!("ok: {} models\n", report.models.len())
     } else {
-        format!(
-            "FAIL: {failed} of {} models failed, {} roles missing\n",
-            report.models.len(),
-            report.missing.len()
-        )
+        let mut why = Vec::new();
+        if failed > 0 {
+            why.push(format!("{failed} of {} models failed", report.models.len()));
+        }
+        if !report.missing.is_empty() {
+            why.push(format!("{} missing", report.missing.len()));
+        }
+        format!("FAIL: {}\n", why.join(", "))
     });
     out
 }

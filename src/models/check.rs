@@ -79,6 +79,12 @@ impl DirCheck {
 /// for an unreadable directory or an ONNX Runtime that cannot be loaded; everything about a
 /// single model goes in its [`ModelCheck`].
 pub fn check_dir(dir: &Path, config: &SessionConfig) -> Result<DirCheck> {
+    if !dir.is_dir() {
+        return Err(Error::NotFound(format!(
+            "{}: no such models directory",
+            dir.display()
+        )));
+    }
     let mut cards = Vec::new();
     let entries = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
     for entry in entries {
