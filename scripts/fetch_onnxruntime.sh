@@ -105,6 +105,10 @@ if [ -n "$VENV_SITE" ] && [ -f "$VENV_SITE/onnxruntime/capi/$LIB" ]; then
     fi
 fi
 if [ -z "$got" ]; then
+    if ! "$PYTHON" -m pip --version >/dev/null 2>&1; then
+        echo "fetch_onnxruntime.sh: '$PYTHON -m pip' is not available; install pip (Debian: apt-get install python3-pip)" >&2
+        exit 1
+    fi
     echo "downloading onnxruntime==$VERSION from PyPI (pip download, about 24 MB)"
     "$PYTHON" -m pip download "onnxruntime==$VERSION" --no-deps --only-binary=:all: \
         --disable-pip-version-check -q -d "$TMP/wheel"
