@@ -128,7 +128,12 @@ pub fn export(dir: &Path, out: &Path, options: &ExportOptions) -> Result<ExportS
     let mut audio = Vec::new();
     for (index, files) in discovery.takes.iter().enumerate() {
         bar.set_message(files.name.clone());
-        let (take, mirror, samples, words) = load_take(dir, files, index, options)?;
+        let Loaded {
+            take,
+            mirror,
+            samples,
+            words,
+        } = load_take(dir, files, index, options)?;
         let start = audio.len();
         audio.extend_from_slice(&samples);
         sources.push(Source {
@@ -211,6 +216,14 @@ pub fn export(dir: &Path, out: &Path, options: &ExportOptions) -> Result<ExportS
     })
 }
 
+/// One take read: its frames, its mirrored copy's, its 16 kHz audio and its words.
+struct Loaded {
+    take: Exported,
+    mirror: Option<Exported>,
+    samples: Vec<f32>,
+    words: Vec<Word>,
+}
+
 /// Reads one take, refuses it when `check` would find it unusable, and computes its frames
 /// (and its mirrored copy's).
 fn load_take(
@@ -218,7 +231,7 @@ fn load_take(
     files: &TakeFiles,
     index: usize,
     options: &ExportOptions,
-) -> Result<(Exported, Option<Exported>, Vec<f32>, Vec<Word>)> {
+) -> Result<Loaded> {
     let refuse = |problems: &[Problem]| {
         let list: Vec<String> = problems
             .iter()
@@ -270,7 +283,12 @@ fn load_take(
         frames: original,
         original: index,
     };
-    Ok((take, mirror, samples, words))
+    Ok(Loaded {
+        take,
+        mirror,
+        samples,
+        words,
+    })
 }
 
 fn to_json<T: Serialize + ?Sized>(value: &T) -> Result<String> {

@@ -35,7 +35,7 @@ pub fn decode(path: &Path, bytes: &[u8]) -> Result<String> {
 }
 
 fn utf16(path: &Path, bytes: &[u8], unit: fn([u8; 2]) -> u16) -> Result<String> {
-    if bytes.len() % 2 != 0 {
+    if !bytes.len().is_multiple_of(2) {
         return Err(Error::parse(
             path,
             1,
