@@ -118,7 +118,7 @@ pub fn export(dir: &Path, out: &Path, options: &ExportOptions) -> Result<ExportS
         )));
     }
     for p in &discovery.problems {
-        tracing::warn!("{p}");
+        tracing::warn!("{}", p.message);
     }
 
     let bar = progress(discovery.takes.len(), "exporting");
@@ -262,7 +262,7 @@ fn load_take(
         return Err(refuse(&report.problems));
     }
     for p in &report.problems {
-        tracing::warn!("take {}: {p}", files.name);
+        tracing::warn!("take {}: {}", files.name, p.message);
     }
     let original = frames::take_frames(&motion, false)?;
     let mirror = if options.mirror {
