@@ -88,7 +88,7 @@ pub fn check_card(what: &str, card: &Card, params: &Params) -> Result<()> {
                 return Err(Error::mismatch(
                     what,
                     format!(
-                        "a {role} needs {kind} `{}`; the card's {kind}s are {:?}",
+                        "the {role} role needs {kind} `{}`; the card's {kind}s are {:?}",
                         n.name,
                         names(specs)
                     ),
@@ -105,7 +105,7 @@ pub fn check_card(what: &str, card: &Card, params: &Params) -> Result<()> {
         return Err(Error::mismatch(
             what,
             format!(
-                "input `{}` is not one a {role} takes ({:?})",
+                "input `{}` is not one the {role} role takes ({:?})",
                 extra.name,
                 ins.iter().map(|n| n.name).collect::<Vec<_>>()
             ),

@@ -91,7 +91,7 @@ pub enum Params {
 
 fn typed<T: DeserializeOwned>(what: &str, role: Role, value: &serde_json::Value) -> Result<T> {
     serde_json::from_value(value.clone())
-        .map_err(|e| Error::mismatch(what, format!("params of a {role}: {e}")))
+        .map_err(|e| Error::mismatch(what, format!("params of the {role} role: {e}")))
 }
 
 fn ensure(what: &str, ok: bool, message: impl FnOnce() -> String) -> Result<()> {
