@@ -34,9 +34,10 @@ pub enum Command {
 
 pub fn init_tracing(verbose: u8) {
     use tracing_subscriber::EnvFilter;
+    // ONNX Runtime's own INFO lines (library loaded, devices found) are noise at default level.
     let default = match verbose {
-        0 => "info",
-        1 => "debug",
+        0 => "info,ort=warn",
+        1 => "debug,ort=info",
         _ => "trace",
     };
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(default));
