@@ -88,6 +88,9 @@ pub fn write(
             )));
         }
     }
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
+    }
     safetensors::serialize_to_file(
         tensors.iter().map(|(name, t)| (*name, t)),
         Some(metadata),
@@ -97,7 +100,21 @@ pub fn write(
         safetensors::SafeTensorError::IoError(io) => Error::io(path, io),
         other => Error::Internal(format!("{}: writing safetensors: {other}", path.display())),
     })?;
-    sort_header(path)
+    sort_header(path)?;
+    readable_by_all(path)
+}
+
+/// The crate writes through a private (0600) temporary file; an export is a shareable artefact.
+#[cfg(unix)]
+fn readable_by_all(path: &Path) -> Result<()> {
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o644))
+        .map_err(|e| Error::io(path, e))
+}
+
+#[cfg(not(unix))]
+fn readable_by_all(_path: &Path) -> Result<()> {
+    Ok(())
 }
 
 /// Rewrites the JSON header with sorted keys, padded with spaces to its old length (the same
@@ -151,7 +168,7 @@ mod tests {
     #[test]
     fn round_trip() {
         let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("t.safetensors");
+        let path = dir.path().join("sub/t.safetensors");
         let tensors = [
             ("a", Tensor::f32(vec![2, 2], vec![1.0, -2.5, 3.0, 0.125])),
             ("b", Tensor::i64(vec![3], vec![0, -1, i64::MAX])),
