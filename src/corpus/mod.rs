@@ -7,6 +7,7 @@ pub mod discover;
 pub mod export;
 pub mod problem;
 pub mod resample;
+pub mod synth;
 pub mod words;
 
 pub use audio::{read_wav, WavInfo, SAMPLE_RATE};
