@@ -40,7 +40,7 @@ if [ ! -x "$venv/bin/python" ] || [ ! -f "$venv/.complete" ]; then
   rm -rf "$venv"
   python3 -m venv "$venv"
   "$venv/bin/python" -m pip install -q --upgrade pip
-  "$venv/bin/python" -m pip install -r "$repo/models/requirements.lock"
+  "$venv/bin/python" -m pip install --no-deps -r "$repo/models/requirements.lock"
   touch "$venv/.complete"
 else
   echo "using $venv"
