@@ -1,12 +1,18 @@
 //! Energy measures on one word's audio: silence trimming and syllable-nucleus peaks.
 //!
-//! These define the word times: a word starts at its first sample whose magnitude reaches
-//! [`TRIM_DB`] below the word's peak sample and ends after its last such sample.
+//! These define the word times. With `th` = [`TRIM_DB`] below the RMS of the word's loudest
+//! 20 ms window (windows every 1 ms), a word starts at the first sample of magnitude ≥ `th` in the
+//! first window whose RMS reaches `th`, and ends after the last sample of magnitude ≥ `th` in the
+//! last such window. The window spans at least one pitch period, so the RMS does not flicker with
+//! the voice's pulses; the sample search makes the boundary sharp within the window.
 
 use super::phonemes::Syllables;
 
-/// Trim threshold relative to the word's peak magnitude.
-pub const TRIM_DB: f32 = -40.0;
+/// Trim threshold relative to the word's loudest 20 ms window.
+pub const TRIM_DB: f32 = -30.0;
+/// Trim window and hop, seconds.
+pub const TRIM_WINDOW_S: f64 = 0.020;
+pub const TRIM_HOP_S: f64 = 0.001;
 /// Envelope window and hop, in seconds.
 pub const ENV_WINDOW_S: f64 = 0.030;
 pub const ENV_HOP_S: f64 = 0.005;
@@ -19,17 +25,22 @@ pub fn db_to_gain(db: f32) -> f32 {
     10f32.powf(db / 20.0)
 }
 
-/// First and one-past-last sample whose magnitude reaches `db` below the peak magnitude;
-/// `None` for silence.
-pub fn trim(samples: &[f32], db: f32) -> Option<(usize, usize)> {
-    let peak = samples.iter().fold(0f32, |m, s| m.max(s.abs()));
-    if peak <= 1e-6 {
+/// First and one-past-last sample of the sound (see the module docs); `None` for silence.
+pub fn trim(samples: &[f32], rate: u32, db: f32) -> Option<(usize, usize)> {
+    let window = ((TRIM_WINDOW_S * f64::from(rate)).round() as usize).max(1);
+    let hop = ((TRIM_HOP_S * f64::from(rate)).round() as usize).max(1);
+    let env = rms_envelope(samples, window, hop);
+    let top = env.iter().fold(0f32, |m, v| m.max(*v));
+    if top <= 1e-6 {
         return None;
     }
-    let th = peak * db_to_gain(db);
-    let start = samples.iter().position(|s| s.abs() >= th)?;
-    let last = samples.iter().rposition(|s| s.abs() >= th)?;
-    Some((start, last + 1))
+    let th = top * db_to_gain(db);
+    let first = env.iter().position(|v| *v >= th)? * hop;
+    let last = env.iter().rposition(|v| *v >= th)? * hop;
+    let last_end = (last + window).min(samples.len());
+    let start = first + samples[first..].iter().position(|v| v.abs() >= th)?;
+    let end = samples[..last_end].iter().rposition(|v| v.abs() >= th)? + 1;
+    Some((start, end.max(start + 1)))
 }
 
 /// RMS over `window` samples every `hop` samples; frame `k` covers `[k·hop, k·hop + window)`
@@ -129,11 +140,12 @@ mod tests {
 
     #[test]
     fn trim_finds_the_sound() {
-        let mut s = vec![0.0; 100];
-        s.extend([0.5, -1.0, 0.2]);
-        s.extend(vec![0.001; 50]);
-        assert_eq!(trim(&s, -40.0), Some((100, 103)));
-        assert_eq!(trim(&[0.0; 10], -40.0), None);
+        // 1 kHz rate: 20-sample windows every sample. A burst at 100..140 over a −60 dB floor.
+        let mut s = vec![0.0005; 100];
+        s.extend([0.5f32, -0.5].repeat(20));
+        s.extend(vec![0.0005; 50]);
+        assert_eq!(trim(&s, 1000, -30.0), Some((100, 140)));
+        assert_eq!(trim(&[0.0; 10], 1000, -30.0), None);
     }
 
     #[test]

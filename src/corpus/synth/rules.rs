@@ -3,10 +3,11 @@
 //! Times are seconds from the take's start, rounded to the microsecond.
 
 use super::idle::Idle;
-use super::schedule::{Event, Kind, Plan};
+use super::schedule::{Event, Kind, Phases, Plan};
 use super::speech::Word;
 use super::style::Style;
 use serde::Serialize;
+use std::collections::BTreeMap;
 
 pub const RULES_FORMAT: &str = "qpgesture-synth-rules/1";
 
@@ -84,7 +85,10 @@ pub struct RuleEvent {
     pub start: f64,
     pub end: f64,
     pub limbs: Vec<&'static str>,
+    /// The first limb's phases.
     pub phases: RulePhases,
+    /// Every limb's phases, by limb name.
+    pub limb_phases: BTreeMap<&'static str, RulePhases>,
 }
 
 #[derive(Debug, Serialize)]
@@ -107,6 +111,15 @@ fn span(s: (f64, f64)) -> [f64; 2] {
     [us(s.0), us(s.1)]
 }
 
+fn phases(p: &Phases) -> RulePhases {
+    RulePhases {
+        preparation: span(p.preparation),
+        stroke: span(p.stroke),
+        hold: span(p.hold),
+        retraction: p.retraction.map(span),
+    }
+}
+
 fn event(e: &Event) -> RuleEvent {
     let (kind, gesture) = match e.kind {
         Kind::Beat => ("beat", "beat"),
@@ -121,12 +134,12 @@ fn event(e: &Event) -> RuleEvent {
         start: us(e.phases.start()),
         end: us(e.phases.end()),
         limbs: e.limbs.iter().map(|l| l.name()).collect(),
-        phases: RulePhases {
-            preparation: span(e.phases.preparation),
-            stroke: span(e.phases.stroke),
-            hold: span(e.phases.hold),
-            retraction: e.phases.retraction.map(span),
-        },
+        phases: phases(&e.phases),
+        limb_phases: e
+            .limb_phases
+            .iter()
+            .map(|(l, p)| (l.name(), phases(p)))
+            .collect(),
     }
 }
 

@@ -104,7 +104,8 @@ impl Phases {
     }
 }
 
-/// One performed gesture. `phases` are those of the first limb in `limbs`.
+/// One performed gesture. `phases` are those of the first limb in `limbs`; `limb_phases` has
+/// every limb's (the limbs share the stroke but may prepare, hold and retract differently).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Event {
     pub kind: Kind,
@@ -114,6 +115,7 @@ pub struct Event {
     pub time: f64,
     pub limbs: Vec<Limb>,
     pub phases: Phases,
+    pub limb_phases: Vec<(Limb, Phases)>,
 }
 
 /// A keyword whose gesture could not be fitted, and why.
@@ -303,14 +305,22 @@ pub fn schedule<R: Rng>(words: &[Word], style: &Style, duration: f64, rng: &mut 
     let events = events
         .into_iter()
         .map(|(mut e, refs)| {
-            let (limb, k) = refs[0];
-            let p = &s.plans[limb.index()][k];
-            e.phases = Phases {
-                preparation: p.prep,
-                stroke: p.stroke,
-                hold: (p.stroke.1, p.hold_end),
-                retraction: p.retraction,
-            };
+            e.limb_phases = refs
+                .iter()
+                .map(|&(limb, k)| {
+                    let p = &s.plans[limb.index()][k];
+                    let phases = Phases {
+                        preparation: p.prep,
+                        stroke: p.stroke,
+                        hold: (p.stroke.1, p.hold_end),
+                        retraction: p.retraction,
+                    };
+                    (limb, phases)
+                })
+                .collect();
+            if let Some((_, p)) = e.limb_phases.first() {
+                e.phases = *p;
+            }
             e
         })
         .collect();
@@ -573,6 +583,7 @@ impl Scheduler<'_> {
                 hold: (0.0, 0.0),
                 retraction: None,
             },
+            limb_phases: Vec::new(),
         };
         (event, refs)
     }

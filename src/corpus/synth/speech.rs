@@ -2,10 +2,11 @@
 //! with controlled pauses, so that every word's start and end are known to the sample.
 //!
 //! Each word is synthesised on its own (with `,` after it, or `.`/`?` at the end of a sentence,
-//! for the intonation), its leading and trailing silence is cut at [`envelope::TRIM_DB`] below
-//! its peak, and it is placed at a chosen sample position. A short fade-in before the onset and a
-//! decay tail after the offset keep the cuts click-free; they lie below the trim threshold and
-//! inside the pause, so the word times are exactly the placed onset and offset.
+//! for the intonation), its leading and trailing silence is cut [`envelope::TRIM_DB`] below its
+//! loudest 20 ms (see [`envelope::trim`]), and it is placed at a chosen sample position. A 2 ms
+//! fade-in before the onset and an 8 ms fade-out after the offset keep the cuts click-free; they
+//! lie below the trim threshold and inside the pause, so the word times are exactly the placed
+//! onset and offset, and the audio is silent (but for the noise floor) outside them.
 
 use super::envelope::{self, TRIM_DB};
 use super::espeak::{Espeak, Voice};
@@ -23,8 +24,8 @@ pub const LEAD_IN_S: f64 = 0.8;
 /// Least silence after the last word, seconds.
 pub const TAIL_MIN_S: f64 = 0.5;
 /// Kept before a word's onset (faded in) and after its offset (faded out), seconds.
-const FADE_IN_S: f64 = 0.003;
-const DECAY_S: f64 = 0.015;
+const FADE_IN_S: f64 = 0.002;
+const DECAY_S: f64 = 0.008;
 /// The take is scaled so that its peak is at most this (−1 dBFS).
 const PEAK: f32 = 0.89;
 /// Sentences drawn (and analysed by espeak-ng) at a time.
@@ -263,7 +264,7 @@ impl Speaker<'_> {
             pitch: p.pitch,
         };
         let pcm = self.espeak.speak(&p.spoken, &voice)?;
-        let (on, off) = envelope::trim(&pcm.samples, TRIM_DB).ok_or_else(|| {
+        let (on, off) = envelope::trim(&pcm.samples, pcm.rate, TRIM_DB).ok_or_else(|| {
             Error::Unavailable(format!("espeak-ng produced silence for {:?}", p.spoken))
         })?;
         let r = f64::from(pcm.rate);
