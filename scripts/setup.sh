@@ -60,6 +60,7 @@ else
     (cd "$repo/models" && HF_HUB_OFFLINE=1 "$py" -m qpgesture_models.cli export-text-encoder --out "$te_cache.tmp")
     rm -rf "$te_cache" && mv "$te_cache.tmp" "$te_cache"
   fi
+  mkdir -p "$repo/models/default"
   cp "$te_cache"/text_encoder.* "$te_cache"/tokenizer.json "$repo/models/default/"
 fi
 
