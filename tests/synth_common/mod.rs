@@ -134,6 +134,38 @@ pub fn world_rotations(m: &Motion) -> Vec<Vec<Quat>> {
         .collect()
 }
 
+/// World position (cm) of joint `j`'s end site (or of the joint itself without one), per frame.
+pub fn end_positions(m: &Motion, world: &[Vec<Quat>], j: usize) -> Vec<[f64; 3]> {
+    let chain: Vec<usize> = {
+        let mut c = vec![j];
+        while let Some(p) = m.skeleton.joints[*c.last().expect("chain")].parent {
+            c.push(p);
+        }
+        c.reverse();
+        c
+    };
+    m.frames
+        .iter()
+        .zip(world)
+        .map(|(f, w)| {
+            let mut pos = [0.0; 3];
+            for (n, &k) in chain.iter().enumerate() {
+                let off = f.translations[k];
+                let r = if n == 0 {
+                    Quat::IDENTITY
+                } else {
+                    w[chain[n - 1]]
+                };
+                let d = r.rotate(off);
+                pos = [pos[0] + d[0], pos[1] + d[1], pos[2] + d[2]];
+            }
+            let tip = m.skeleton.joints[j].end_site.unwrap_or([0.0; 3]);
+            let d = w[j].rotate(tip);
+            [pos[0] + d[0], pos[1] + d[1], pos[2] + d[2]]
+        })
+        .collect()
+}
+
 /// Frame RMS over `hop`-sample frames.
 pub fn envelope(audio: &[f32], hop: usize) -> Vec<f32> {
     audio

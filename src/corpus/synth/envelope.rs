@@ -1,10 +1,10 @@
 //! Energy measures on one word's audio: silence trimming and syllable-nucleus peaks.
 //!
 //! These define the word times. With `th` = [`TRIM_DB`] below the RMS of the word's loudest
-//! 20 ms window (windows every 1 ms), a word starts at the first sample of magnitude ≥ `th` in the
-//! first window whose RMS reaches `th`, and ends after the last sample of magnitude ≥ `th` in the
-//! last such window. The window spans at least one pitch period, so the RMS does not flicker with
-//! the voice's pulses; the sample search makes the boundary sharp within the window.
+//! 20 ms window (windows every 1 ms), a word starts at the first sample of magnitude ≥ √2·`th` in
+//! the first window whose RMS reaches `th`, and ends after the last such sample in the last such
+//! window. The window spans at least one pitch period, so the RMS does not flicker with the
+//! voice's pulses; the sample search makes the boundary sharp within the window.
 
 use super::phonemes::Syllables;
 
@@ -38,8 +38,10 @@ pub fn trim(samples: &[f32], rate: u32, db: f32) -> Option<(usize, usize)> {
     let first = env.iter().position(|v| *v >= th)? * hop;
     let last = env.iter().rposition(|v| *v >= th)? * hop;
     let last_end = (last + window).min(samples.len());
-    let start = first + samples[first..].iter().position(|v| v.abs() >= th)?;
-    let end = samples[..last_end].iter().rposition(|v| v.abs() >= th)? + 1;
+    // A sound whose RMS is `th` peaks at about √2·`th`: samples below that are its quiet edge.
+    let peak = th * std::f32::consts::SQRT_2;
+    let start = first + samples[first..].iter().position(|v| v.abs() >= peak)?;
+    let end = samples[..last_end].iter().rposition(|v| v.abs() >= peak)? + 1;
     Some((start, end.max(start + 1)))
 }
 
