@@ -21,8 +21,8 @@ buffers, std clipped below at 0.01, so the exported graph takes raw velocity).
 
 DeepPhase convolves with a kernel as long as its window (61 frames at 30 fps, 2 s). Here the
 window is 240 frames; a 240-tap kernel is even (no centred "same" padding) and about 4× the
-compute, so the kernel is a setting: 61 frames (about 1 s) in the `paper` configuration, 31
-in `small`.
+compute, so the kernel is a setting: 61 frames (about 1 s) in the `paper` configuration, 15
+(0.25 s) in `small`.
 """
 
 from __future__ import annotations
@@ -67,8 +67,8 @@ class PhaseConfig:
 
 CONFIGS = {
     "paper": PhaseConfig(name="paper"),
-    "small": PhaseConfig(name="small", hidden=32, kernel=31, batch=32, lr=1e-3, epochs=8,
-                         windows_per_epoch=8192, val_windows=1024),
+    "small": PhaseConfig(name="small", hidden=32, kernel=15, batch=32, lr=1e-3, epochs=10,
+                         windows_per_epoch=4096, val_windows=1024),
     "tiny": PhaseConfig(name="tiny", window=240, hidden=8, kernel=9, batch=8, lr=1e-3, epochs=1,
                         windows_per_epoch=32, val_windows=16),
 }

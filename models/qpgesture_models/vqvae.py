@@ -87,7 +87,7 @@ CONFIGS = {
     # CPU configuration for a 20–30 minute corpus (see models/README or the card for timings):
     # narrower network, 256 codes of width 64, shorter crops and batches, higher constant lr.
     "small": VQVAEConfig(name="small", codebook_size=256, code_dim=64, width=128, depth=3,
-                         crop=128, batch=32, lr=1e-3, betas=(0.9, 0.99), epochs=12,
+                         crop=128, batch=16, lr=1e-3, betas=(0.9, 0.99), epochs=40,
                          crops_per_epoch=1.0, lr_min_ratio=0.1),
     # For tests only.
     "tiny": VQVAEConfig(name="tiny", codebook_size=16, code_dim=8, width=16, depth=2,
