@@ -22,7 +22,7 @@ use std::sync::{Arc, Mutex};
 /// Silence before the first word, seconds.
 pub const LEAD_IN_S: f64 = 0.8;
 /// Least silence after the last word, seconds.
-pub const TAIL_MIN_S: f64 = 0.5;
+pub const TAIL_MIN_S: f64 = 1.0;
 /// Kept before a word's onset (faded in) and after its offset (faded out), seconds.
 const FADE_IN_S: f64 = 0.002;
 const DECAY_S: f64 = 0.008;
