@@ -197,7 +197,7 @@ fn check_beats(takes: &[Take], handedness: Handedness) -> (usize, f64) {
         let words = t.rules["words"].as_array().expect("words").clone();
         let hop = (t.rate / 100) as usize;
         let env = envelope(&t.audio, hop);
-        for e in events(&t).iter().filter(|e| e["kind"] == "beat") {
+        for e in events(t).iter().filter(|e| e["kind"] == "beat") {
             beats += 1;
             let limb = e["limbs"][0].as_str().expect("limb");
             assert_eq!(limb, dominant, "beats use the dominant hand");

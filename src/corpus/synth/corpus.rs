@@ -177,30 +177,30 @@ fn corpus_hash(dir: &Path, takes: &[TakeSummary]) -> Result<String> {
     Ok(hex::encode(h.finalize()))
 }
 
-/// Creates the directory. An existing one must be empty or hold an earlier synthetic corpus,
-/// whose take files and manifest are removed first (so no stale take survives a smaller run).
+/// Creates the directory. An existing one may hold only files of an earlier synthetic corpus
+/// (`corpus.json` and `synth_s*` take files, even from an interrupted run); they are removed
+/// first, so that no stale take survives a smaller run. Anything else is refused.
 fn prepare_dir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let entries: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(|e| Error::io(dir, e))?
         .map(|e| e.map(|e| e.path()).map_err(|err| Error::io(dir, err)))
         .collect::<Result<_>>()?;
-    if entries.is_empty() {
-        return Ok(());
-    }
-    if !dir.join(MANIFEST).is_file() {
+    let ours = |p: &Path| {
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        p.is_file()
+            && (name == MANIFEST
+                || (name.starts_with("synth_s") && SUFFIXES.iter().any(|s| name.ends_with(s))))
+    };
+    if let Some(foreign) = entries.iter().find(|p| !ours(p)) {
         return Err(Error::invalid(format!(
-            "{} is not empty and holds no {MANIFEST}; give an empty or new directory",
-            dir.display()
+            "{} holds {}, which is not part of a synthetic corpus; give an empty or new directory",
+            dir.display(),
+            foreign.display()
         )));
     }
     for p in entries {
-        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-        let ours = name == MANIFEST
-            || (name.starts_with("synth_s") && SUFFIXES.iter().any(|s| name.ends_with(s)));
-        if ours && p.is_file() {
-            std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
-        }
+        std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
     }
     Ok(())
 }
