@@ -291,6 +291,33 @@ fn check_no_jumps(takes: &[Take]) -> f64 {
     worst
 }
 
+/// The fingertips never enter the torso: the box |x| < 11, 0 < y < 50, −14 < z < 6 cm (spine
+/// to chest surface, hips to collarbones) in the skeleton's frame.
+#[test]
+fn fingertips_stay_out_of_the_torso() {
+    for c in both() {
+        check_torso(&takes(c));
+    }
+}
+
+fn check_torso(takes: &[Take]) {
+    for t in takes {
+        let world = world_rotations(&t.motion);
+        for hand in ["RightHand", "LeftHand"] {
+            let j = t.motion.skeleton.find(hand).expect("hand");
+            for (k, p) in end_positions(&t.motion, &world, j).iter().enumerate() {
+                let inside =
+                    p[0].abs() < 11.0 && p[1] > 0.0 && p[1] < 50.0 && p[2] > -14.0 && p[2] < 6.0;
+                assert!(
+                    !inside,
+                    "{}: {hand} tip inside the torso at frame {k}: {p:?}",
+                    t.name
+                );
+            }
+        }
+    }
+}
+
 /// Phases follow each other without gaps, and gestures on the same limb never overlap.
 #[test]
 fn phases_are_ordered_and_limbs_never_double_booked() {
@@ -372,6 +399,7 @@ fn rules_hold_on_the_corpus_in_env() {
     let (beats, peak) = check_beats(&takes, handedness);
     let jump = check_no_jumps(&takes);
     check_phases(&takes);
+    check_torso(&takes);
     println!(
         "{} takes, {words} words (worst start {:.1} ms, end {:.1} ms), {long} pauses > 0.5 s, \
          {kw} keyword gestures ({skipped} skipped), {beats} beats (worst peak {:.1} ms from the \

@@ -98,7 +98,7 @@ pub fn shape(kind: GestureKind) -> Shape {
         G::PointSelf => single(
             Use::OneArm,
             arm([-8.0, 23.0, 48.0], [8.0, 103.0, 0.0], [0.0, 45.0, 32.0]),
-            arm([-12.0, 29.0, 36.0], [21.0, 124.0, 0.0], [0.0, 45.0, 23.0]),
+            arm([-17.0, 32.0, 34.0], [22.0, 114.0, 0.0], [0.0, 45.0, 18.0]),
         ),
         G::PointForward => single(
             Use::OneArm,
@@ -108,7 +108,7 @@ pub fn shape(kind: GestureKind) -> Shape {
         G::Inclusive => single(
             Use::BothArms,
             arm([-34.0, -20.0, 78.0], [10.0, 77.0, 0.0], [0.0, -10.0, 20.0]),
-            arm([-5.0, 25.0, 34.0], [22.0, 121.0, 0.0], [0.0, 45.0, 27.0]),
+            arm([-14.0, 28.0, 37.0], [22.0, 112.0, 0.0], [0.0, 45.0, 26.0]),
         ),
         G::Spread => single(
             Use::BothArms,
