@@ -5,7 +5,8 @@
 //! its WAV or a WAV without its BVH is an error (an incomplete take); a transcript without a take
 //! is a warning. With several transcripts the TextGrid wins over the TSV over the JSON, with a
 //! warning. A file `A.B.json` (or `.tsv`, `.TextGrid`) where `A` is a take is that take's sidecar
-//! (such as the synthetic speaker's `NAME.rules.json`) and is ignored. Takes are sorted by name
+//! (such as the synthetic speaker's `NAME.rules.json`) and is ignored, and so is the corpus
+//! manifest `corpus.json` that `synth-corpus` writes. Takes are sorted by name
 //! (byte order), so every run sees them in the same order.
 
 use super::problem::Problem;
@@ -13,6 +14,9 @@ use super::words::EXTENSIONS;
 use crate::{Error, Result};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
+
+/// The stem of a corpus-level manifest (`corpus.json`), which is no transcript.
+const CORPUS_MANIFEST: &str = "corpus";
 
 /// The files of one take.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -143,7 +147,7 @@ pub fn discover(dir: &Path) -> Result<Discovery> {
                     name.strip_prefix(t)
                         .is_some_and(|rest| rest.starts_with('.'))
                 });
-                if !sidecar {
+                if !sidecar && name != CORPUS_MANIFEST {
                     for t in transcripts {
                         out.problems.push(Problem::warning(format!(
                             "{} belongs to no take (no {name}.bvh and {name}.wav)",
