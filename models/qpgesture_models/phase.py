@@ -67,7 +67,7 @@ class PhaseConfig:
 
 CONFIGS = {
     "paper": PhaseConfig(name="paper"),
-    "small": PhaseConfig(name="small", hidden=32, kernel=15, batch=32, lr=1e-3, epochs=10,
+    "small": PhaseConfig(name="small", hidden=32, kernel=15, batch=32, lr=1e-3, epochs=20,
                          windows_per_epoch=4096, val_windows=1024),
     "tiny": PhaseConfig(name="tiny", window=240, hidden=8, kernel=9, batch=8, lr=1e-3, epochs=1,
                         windows_per_epoch=32, val_windows=16),
