@@ -119,3 +119,12 @@ def test_plot_phase(tfile, tmp_path):
     assert cli_main(["plot-phase", "--checkpoint", str(run / "checkpoint.pt"), "--tensors", str(tfile),
                      "--out", str(png), "--seconds", "2"]) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_paper_config():
+    c = get_config("paper")
+    assert (c.window, c.channels, c.lr, c.weight_decay, c.batch, c.epochs) == (240, 8, 1e-4, 1e-4, 128, 100)
+    m = _model("paper")
+    with torch.no_grad():
+        man, *_ = m.encode(torch.randn(2, 240, 135))
+    assert man.shape == (2, 16)

@@ -144,3 +144,14 @@ def test_export_random_model(tfile, tmp_path):
     got_motion = cards.run_onnx(dec, {"codes": codes.numpy()})["motion"]
     assert got_motion.shape == (1, 40, 135)
     np.testing.assert_allclose(got_motion, want_motion, atol=1e-4, rtol=1e-3)
+
+
+def test_paper_config():
+    c = get_config("paper")
+    assert (c.codebook_size, c.code_dim, c.width, c.depth, c.dilation_growth, c.crop, c.batch) == \
+        (512, 512, 512, 3, 3, 240, 128)
+    assert (c.lr, c.betas, c.epochs, c.beta, c.alpha_vel, c.alpha_acc) == (1e-4, (0.5, 0.98), 200, 0.1, 1.0, 1.0)
+    m = _model("paper")
+    with torch.no_grad():
+        recon, idx, _ = m(torch.randn(1, 240, 135))
+    assert recon.shape == (1, 240, 135) and idx.shape == (1, 30)
