@@ -3,30 +3,13 @@
 //! virtual environment exists, with the Python reader (models/qpgesture_models/tensors.py).
 
 use qpgesture::corpus::export::{export, ExportOptions, FORMAT};
+use qpgesture::motion::CANONICAL_JOINTS;
 use safetensors::{Dtype, SafeTensors};
 use sha2::{Digest, Sha256};
 use std::f64::consts::TAU;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-const JOINTS: [&str; 15] = [
-    "Spine",
-    "Spine1",
-    "Spine2",
-    "Spine3",
-    "Neck",
-    "Neck1",
-    "Head",
-    "RightShoulder",
-    "RightArm",
-    "RightForeArm",
-    "RightHand",
-    "LeftShoulder",
-    "LeftArm",
-    "LeftForeArm",
-    "LeftHand",
-];
 
 /// A BVH with the 15 canonical joints under a 6-channel Hips root, `frames` frames at `fps`,
 /// every rotation channel a different slow sinusoid.
@@ -249,7 +232,7 @@ fn export_writes_the_formats_tensors() {
     assert_eq!(meta["fps"], "60");
     assert_eq!(meta["sample_rate"], "16000");
     let joints: Vec<String> = serde_json::from_str(&meta["joints"]).unwrap();
-    assert_eq!(joints, JOINTS);
+    assert_eq!(joints, CANONICAL_JOINTS);
     let takes: serde_json::Value = serde_json::from_str(&meta["takes"]).unwrap();
     let takes = takes.as_array().unwrap();
     assert_eq!(takes.len(), 4);

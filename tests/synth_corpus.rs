@@ -81,26 +81,14 @@ fn manifest_hashes_and_minutes() {
 /// frames cover the audio to within a frame.
 #[test]
 fn bvh_is_beat_upper_body_at_60_fps_covering_the_audio() {
-    use qpgesture::motion::{Axis, Channel, EulerOrder};
-    let expected = [
-        "Hips",
-        "Spine",
-        "Spine1",
-        "Spine2",
-        "Spine3",
-        "Neck",
-        "Neck1",
-        "Head",
-        "HeadEnd",
-        "RightShoulder",
-        "RightArm",
-        "RightForeArm",
-        "RightHand",
-        "LeftShoulder",
-        "LeftArm",
-        "LeftForeArm",
-        "LeftHand",
-    ];
+    use qpgesture::motion::{Axis, Channel, EulerOrder, CANONICAL_JOINTS};
+    let (upper, arms) = CANONICAL_JOINTS.split_at(7);
+    let expected: Vec<&str> = ["Hips"]
+        .into_iter()
+        .chain(upper.iter().copied())
+        .chain(["HeadEnd"])
+        .chain(arms.iter().copied())
+        .collect();
     for c in both() {
         for t in takes(c) {
             let m = &t.motion;
