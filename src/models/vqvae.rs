@@ -37,34 +37,44 @@ fn check_codes(what: &str, codes: &[i64], codebook_size: u32) -> Result<Vec<u32>
         .collect()
 }
 
-/// Cheap to clone: clones share the session.
-#[derive(Debug, Clone)]
-pub struct VqvaeEncoder {
-    model: Arc<Model>,
-    params: VqvaeParams,
+/// A VQ-VAE half (encoder or decoder): its shared session and its card's parameters.
+macro_rules! vqvae_half {
+    ($name:ident, $role:expr) => {
+        /// Cheap to clone: clones share the session.
+        #[derive(Debug, Clone)]
+        pub struct $name {
+            model: Arc<Model>,
+            params: VqvaeParams,
+        }
+
+        impl $name {
+            pub fn load(card: impl AsRef<Path>, config: &SessionConfig) -> Result<Self> {
+                Self::from_model(Model::load(card, config)?)
+            }
+
+            pub fn from_model(model: Model) -> Result<Self> {
+                let params = vqvae_params(&model, $role)?;
+                Ok($name {
+                    model: Arc::new(model),
+                    params,
+                })
+            }
+
+            pub fn params(&self) -> &VqvaeParams {
+                &self.params
+            }
+
+            pub fn model(&self) -> &Model {
+                &self.model
+            }
+        }
+    };
 }
 
+vqvae_half!(VqvaeEncoder, Role::VqvaeEncoder);
+vqvae_half!(VqvaeDecoder, Role::VqvaeDecoder);
+
 impl VqvaeEncoder {
-    pub fn load(card: impl AsRef<Path>, config: &SessionConfig) -> Result<Self> {
-        Self::from_model(Model::load(card, config)?)
-    }
-
-    pub fn from_model(model: Model) -> Result<Self> {
-        let params = vqvae_params(&model, Role::VqvaeEncoder)?;
-        Ok(VqvaeEncoder {
-            model: Arc::new(model),
-            params,
-        })
-    }
-
-    pub fn params(&self) -> &VqvaeParams {
-        &self.params
-    }
-
-    pub fn model(&self) -> &Model {
-        &self.model
-    }
-
     /// Codes of standardised frames; the frame count must be a multiple of `downsample` (8),
     /// and gives that many times fewer codes.
     pub fn encode(&self, frames: &[Frame]) -> Result<Vec<u32>> {
@@ -94,34 +104,7 @@ impl VqvaeEncoder {
     }
 }
 
-/// Cheap to clone: clones share the session.
-#[derive(Debug, Clone)]
-pub struct VqvaeDecoder {
-    model: Arc<Model>,
-    params: VqvaeParams,
-}
-
 impl VqvaeDecoder {
-    pub fn load(card: impl AsRef<Path>, config: &SessionConfig) -> Result<Self> {
-        Self::from_model(Model::load(card, config)?)
-    }
-
-    pub fn from_model(model: Model) -> Result<Self> {
-        let params = vqvae_params(&model, Role::VqvaeDecoder)?;
-        Ok(VqvaeDecoder {
-            model: Arc::new(model),
-            params,
-        })
-    }
-
-    pub fn params(&self) -> &VqvaeParams {
-        &self.params
-    }
-
-    pub fn model(&self) -> &Model {
-        &self.model
-    }
-
     /// Standardised frames of codes: `downsample` (8) frames per code.
     pub fn decode(&self, codes: &[u32]) -> Result<Vec<Frame>> {
         if codes.is_empty() {
