@@ -195,14 +195,14 @@ pub fn export(dir: &Path, out: &Path, options: &ExportOptions) -> Result<ExportS
     let audio_len = audio.len();
     let (frames, velocity) = frames::concat(exported.into_iter().map(|t| t.frames));
     let tensors = [
-        ("frames", Tensor::f32(vec![offset, FRAME_DIM], frames)),
-        ("velocity", Tensor::f32(vec![offset, FRAME_DIM], velocity)),
-        ("mean", Tensor::f32(vec![FRAME_DIM], mean)),
-        ("std", Tensor::f32(vec![FRAME_DIM], std)),
-        ("take_frames", Tensor::i64(vec![n_takes + 1], take_frames)),
-        ("clips", Tensor::i64(vec![n_clips, 3], clips)),
-        ("audio", Tensor::f32(vec![audio_len], audio)),
-        ("take_audio", Tensor::i64(vec![n_takes, 2], take_audio)),
+        ("frames", Tensor::f32(vec![offset, FRAME_DIM], frames)?),
+        ("velocity", Tensor::f32(vec![offset, FRAME_DIM], velocity)?),
+        ("mean", Tensor::f32(vec![FRAME_DIM], mean)?),
+        ("std", Tensor::f32(vec![FRAME_DIM], std)?),
+        ("take_frames", Tensor::i64(vec![n_takes + 1], take_frames)?),
+        ("clips", Tensor::i64(vec![n_clips, 3], clips)?),
+        ("audio", Tensor::f32(vec![audio_len], audio)?),
+        ("take_audio", Tensor::i64(vec![n_takes, 2], take_audio)?),
     ];
     tensors::write(out, &tensors, metadata)?;
     Ok(ExportSummary {

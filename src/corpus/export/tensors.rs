@@ -1,45 +1,11 @@
 //! Writing the safetensors file: little-endian F32 and I64 tensors, string metadata.
 
+pub use crate::models::tensor::{Data, Tensor};
 use crate::{Error, Result};
 use safetensors::{Dtype, View};
 use std::borrow::Cow;
 use std::collections::HashMap;
 use std::path::Path;
-
-#[derive(Debug, Clone, PartialEq)]
-pub enum Data {
-    F32(Vec<f32>),
-    I64(Vec<i64>),
-}
-
-#[derive(Debug, Clone, PartialEq)]
-pub struct Tensor {
-    pub shape: Vec<usize>,
-    pub data: Data,
-}
-
-impl Tensor {
-    pub fn f32(shape: Vec<usize>, data: Vec<f32>) -> Self {
-        Tensor {
-            shape,
-            data: Data::F32(data),
-        }
-    }
-
-    pub fn i64(shape: Vec<usize>, data: Vec<i64>) -> Self {
-        Tensor {
-            shape,
-            data: Data::I64(data),
-        }
-    }
-
-    fn len(&self) -> usize {
-        match &self.data {
-            Data::F32(v) => v.len(),
-            Data::I64(v) => v.len(),
-        }
-    }
-}
 
 impl View for &Tensor {
     fn dtype(&self) -> Dtype {
@@ -170,9 +136,12 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("sub/t.safetensors");
         let tensors = [
-            ("a", Tensor::f32(vec![2, 2], vec![1.0, -2.5, 3.0, 0.125])),
-            ("b", Tensor::i64(vec![3], vec![0, -1, i64::MAX])),
-            ("c", Tensor::i64(vec![0, 3], vec![])),
+            (
+                "a",
+                Tensor::f32(vec![2, 2], vec![1.0, -2.5, 3.0, 0.125]).unwrap(),
+            ),
+            ("b", Tensor::i64(vec![3], vec![0, -1, i64::MAX]).unwrap()),
+            ("c", Tensor::i64(vec![0, 3], vec![]).unwrap()),
         ];
         let meta = HashMap::from([("format".to_string(), "x".to_string())]);
         write(&path, &tensors, meta).unwrap();
@@ -200,7 +169,7 @@ mod tests {
         let meta: HashMap<String, String> = (0..20)
             .map(|i| (format!("key{i}"), format!("value {i}")))
             .collect();
-        let tensors = [("x", Tensor::f32(vec![1], vec![1.0]))];
+        let tensors = [("x", Tensor::f32(vec![1], vec![1.0]).unwrap())];
         let mut files = Vec::new();
         for k in 0..3 {
             // A new map each time: a new hash seed, a new iteration order.
@@ -214,7 +183,14 @@ mod tests {
     #[test]
     fn shape_mismatch_is_refused() {
         let dir = tempfile::tempdir().unwrap();
-        let t = [("a", Tensor::f32(vec![3], vec![1.0]))];
+        // The fields are public, so a tensor can disagree with its shape; `write` checks.
+        let t = [(
+            "a",
+            Tensor {
+                shape: vec![3],
+                data: Data::F32(vec![1.0]),
+            },
+        )];
         assert!(write(&dir.path().join("t"), &t, HashMap::new()).is_err());
     }
 }
