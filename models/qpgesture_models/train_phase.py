@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from . import tensors as tz
-from .training import (Timer, add_common_args, load_checkpoint, save_checkpoint, seed_everything,
-                       set_threads, write_json)
+from .training import (Timer, add_common_args, restore, resume_or_new, save_checkpoint,
+                       seed_everything, set_threads, write_json)
 
 
 def register(sub) -> None:
@@ -68,20 +68,8 @@ def train(tensors_path, out, config="small", epochs=None, seed=1, resume=False, 
     out.mkdir(parents=True, exist_ok=True)
     ckpt_path = out / "checkpoint.pt"
     t = tz.load(tensors_path)
-    state = None
-    if resume and ckpt_path.exists():
-        state = load_checkpoint(ckpt_path)
-        if state.get("kind") != "phase":
-            raise SystemExit(f"{ckpt_path} is not a phase checkpoint")
-        if state["tensors"]["sha256"] != t.corpus_sha256:
-            raise SystemExit(f"{ckpt_path} was trained on corpus {state['tensors']['sha256']}, "
-                             f"{tensors_path} is {t.corpus_sha256}")
-        cfg = PhaseConfig.from_dict(state["config"])
-        if epochs is not None:
-            cfg.epochs = epochs
-        seed = state["seed"]
-    else:
-        cfg = get_config(config, epochs=epochs, **(config_overrides or {}))
+    state, cfg, seed = resume_or_new(ckpt_path, resume, "phase", "phase", t, tensors_path, config,
+                                     epochs, config_overrides, PhaseConfig, get_config, seed)
     if cfg.fps != t.fps:
         raise SystemExit(f"tensors are {t.fps} fps, the phase config expects {cfg.fps}")
     sp = tz.split(t, cfg.val_fraction)
@@ -95,14 +83,7 @@ def train(tensors_path, out, config="small", epochs=None, seed=1, resume=False, 
     seed_everything(seed)
     model = PhaseAutoencoder(cfg, mean=mean, std=std)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
-    history: list[dict] = []
-    start = 0
-    if state is not None:
-        model.load_state_dict(state["model"])
-        opt.load_state_dict(state["optimizer"])
-        torch.set_rng_state(state["torch_rng"])
-        history = state["history"]
-        start = state["epoch"]
+    history, start = restore(state, model, opt)
     per_epoch = cfg.windows_per_epoch or int(train_starts.size)
     timer = Timer(time_limit)
     print(f"train-phase: config {cfg.name}, {t.n_takes} takes, {train_starts.size} training windows, "

@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from . import tensors as tz
-from .training import (Timer, add_common_args, load_checkpoint, save_checkpoint, seed_everything,
-                       set_threads, write_json)
+from .training import (Timer, add_common_args, restore, resume_or_new, save_checkpoint,
+                       seed_everything, set_threads, write_json)
 
 VAL_CHUNK = 3600  # frames per validation decode (a multiple of 8)
 
@@ -71,33 +71,14 @@ def train(tensors_path, out, config="small", epochs=None, seed=1, resume=False, 
     out.mkdir(parents=True, exist_ok=True)
     ckpt_path = out / "checkpoint.pt"
     t = tz.load(tensors_path)
-    state = None
-    if resume and ckpt_path.exists():
-        state = load_checkpoint(ckpt_path)
-        if state.get("kind") != "vqvae":
-            raise SystemExit(f"{ckpt_path} is not a VQ-VAE checkpoint")
-        if state["tensors"]["sha256"] != t.corpus_sha256:
-            raise SystemExit(f"{ckpt_path} was trained on corpus {state['tensors']['sha256']}, "
-                             f"{tensors_path} is {t.corpus_sha256}")
-        cfg = VQVAEConfig.from_dict(state["config"])
-        if epochs is not None:
-            cfg.epochs = epochs
-        seed = state["seed"]
-    else:
-        cfg = get_config(config, epochs=epochs, **(config_overrides or {}))
+    state, cfg, seed = resume_or_new(ckpt_path, resume, "vqvae", "VQ-VAE", t, tensors_path, config,
+                                     epochs, config_overrides, VQVAEConfig, get_config, seed)
     sp = tz.split(t, cfg.val_fraction)
     seed_everything(seed)
     model = VQVAE(cfg)
     opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=cfg.lr,
                            betas=tuple(cfg.betas))
-    history: list[dict] = []
-    start = 0
-    if state is not None:
-        model.load_state_dict(state["model"])
-        opt.load_state_dict(state["optimizer"])
-        torch.set_rng_state(state["torch_rng"])
-        history = state["history"]
-        start = state["epoch"]
+    history, start = restore(state, model, opt)
     baseline = state["baseline"] if state is not None else {
         "val_angle_deg_mean_pose": tz.joint_angle_error_deg(
             np.zeros_like(t.frames[:1]).repeat(sum(e - s for s, e in sp.val), 0),

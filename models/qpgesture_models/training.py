@@ -50,6 +50,34 @@ def write_json(path: Path, obj) -> None:
     os.replace(tmp, path)
 
 
+def resume_or_new(ckpt_path: Path, resume: bool, kind: str, label: str, t, tensors_path, config,
+                  epochs, overrides, config_cls, get_config, seed: int):
+    """The run's (state, config, seed): from `ckpt_path` when resuming and it exists (it must be a
+    `kind` checkpoint of the same corpus; `epochs` still overrides), else a fresh `config`."""
+    if not (resume and ckpt_path.exists()):
+        return None, get_config(config, epochs=epochs, **(overrides or {})), seed
+    state = load_checkpoint(ckpt_path)
+    if state.get("kind") != kind:
+        raise SystemExit(f"{ckpt_path} is not a {label} checkpoint")
+    if state["tensors"]["sha256"] != t.corpus_sha256:
+        raise SystemExit(f"{ckpt_path} was trained on corpus {state['tensors']['sha256']}, "
+                         f"{tensors_path} is {t.corpus_sha256}")
+    cfg = config_cls.from_dict(state["config"])
+    if epochs is not None:
+        cfg.epochs = epochs
+    return state, cfg, state["seed"]
+
+
+def restore(state: dict | None, model, opt) -> tuple[list[dict], int]:
+    """Loads a checkpoint's model, optimiser and torch RNG; returns (history, finished epochs)."""
+    if state is None:
+        return [], 0
+    model.load_state_dict(state["model"])
+    opt.load_state_dict(state["optimizer"])
+    torch.set_rng_state(state["torch_rng"])
+    return state["history"], state["epoch"]
+
+
 class Timer:
     def __init__(self, limit_minutes: float | None = None, already: float = 0.0):
         self.t0 = time.monotonic() - already
