@@ -31,7 +31,7 @@ upsampling into resolution 2r (the floor in j → ⌊j/2⌋); `context_codes` is
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, replace
 
 import torch
 import torch.nn as nn
