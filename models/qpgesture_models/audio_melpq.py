@@ -157,29 +157,11 @@ def _runner(model):
 
 def fit(audio: apq.AudioSet, out: Path, seed: int = 0, val_fraction: float = 0.1,
         algorithm: str = "minibatch", max_frames: int = 200_000, k: int = K) -> dict:
-    import onnx
-
-    out.mkdir(parents=True, exist_ok=True)
     train, val = apq.split_tail(audio, val_fraction)
-    feats = _runner(build_features())
-    xtr = np.concatenate([apq.run_long(feats, w, WIN, HOP) for w in train if len(w) >= WIN], 0)
-    xva = [apq.run_long(feats, w, WIN, HOP) for w in val if len(w) >= WIN]
-    mean, std = apq.fit_standardization(xtr)
-    books = apq.fit_codebooks((xtr - mean) / std, SPLITS, k, seed, algorithm, max_frames)
-
-    model = build_quantizer(mean, std, books)
-    path = out / "audio_quantizer.onnx"
-    onnx.save_model(model, str(path))
-    quant = _runner(model)
-    tva = np.concatenate([apq.run_long(quant, w, WIN, HOP) for w in val if len(w) >= WIN], 0)
-    ttr = np.concatenate([apq.run_long(quant, w, WIN, HOP) for w in train if len(w) >= WIN], 0)
-    xva_s = (np.concatenate(xva, 0) - mean) / std
-    metrics = {"held_out": apq.code_metrics(tva, [k, k]),
-               "train": apq.code_metrics(ttr, [k, k]),
-               "held_out_relative_distortion": apq.distortion(xva_s, tva, books, SPLITS),
-               "held_out_minutes": round(sum(map(len, val)) / SR / 60, 3),
-               "train_minutes": round(sum(map(len, train)) / SR / 60, 3),
-               "split": f"tail: last {val_fraction:.0%} of every take held out"}
+    path, feats, mean, std, books, metrics = apq.fit_quantizer(
+        train, val, out, build_features(), build_quantizer, _runner, rf=WIN, hop=HOP,
+        splits=SPLITS, k=k, seed=seed, algorithm=algorithm, max_frames=max_frames,
+        val_fraction=val_fraction)
 
     def std_feats(w):
         return (feats(w) - mean) / std

@@ -164,32 +164,14 @@ def _runner(model):
 
 def fit(audio: apq.AudioSet, out: Path, seed: int = 0, val_fraction: float = 0.1,
         algorithm: str = "minibatch", max_frames: int = 200_000, k: int = K) -> dict:
-    import onnx
-
-    out.mkdir(parents=True, exist_ok=True)
     train, val = apq.split_tail(audio, val_fraction)
-    feats = _runner(build_features())
-    xtr = [apq.run_long(feats, w, RF, HOP) for w in train if len(w) >= RF]
-    xva = [apq.run_long(feats, w, RF, HOP) for w in val if len(w) >= RF]
-    if not xtr or not xva:
+    if not any(len(w) >= RF for w in train) or not any(len(w) >= RF for w in val):
         raise apq.AudioError(f"oww-kmeans needs takes of at least {RF / SR / (1 - val_fraction):.1f}"
                              f" s / {RF / SR / val_fraction:.1f} s for training / held-out frames")
-    xtr, xva = np.concatenate(xtr, 0), np.concatenate(xva, 0)
-    mean, std = apq.fit_standardization(xtr)
-    books = apq.fit_codebooks((xtr - mean) / std, SPLITS, k, seed, algorithm, max_frames)
-
-    model = build_quantizer(mean, std, books)
-    path = out / "audio_quantizer.onnx"
-    onnx.save_model(model, str(path))
-    quant = _runner(model)
-    tva = np.concatenate([apq.run_long(quant, w, RF, HOP) for w in val if len(w) >= RF], 0)
-    ttr = np.concatenate([apq.run_long(quant, w, RF, HOP) for w in train if len(w) >= RF], 0)
-    metrics = {"held_out": apq.code_metrics(tva, [k, k]),
-               "train": apq.code_metrics(ttr, [k, k]),
-               "held_out_relative_distortion": apq.distortion((xva - mean) / std, tva, books, SPLITS),
-               "held_out_minutes": round(sum(map(len, val)) / SR / 60, 3),
-               "train_minutes": round(sum(map(len, train)) / SR / 60, 3),
-               "split": f"tail: last {val_fraction:.0%} of every take held out"}
+    path, feats, mean, std, books, metrics = apq.fit_quantizer(
+        train, val, out, build_features(), build_quantizer, _runner, rf=RF, hop=HOP,
+        splits=SPLITS, k=k, seed=seed, algorithm=algorithm, max_frames=max_frames,
+        val_fraction=val_fraction)
     probe = apq.pick_probe(lambda w: (feats(w) - mean) / std, books, SPLITS, RF + 7 * HOP,
                            seed=seed, tries=10)
     apq.write_quantizer_card(

@@ -250,6 +250,38 @@ def distortion(x: np.ndarray, tokens: np.ndarray, codebooks: Sequence[np.ndarray
     return out
 
 
+def fit_quantizer(train: Sequence[np.ndarray], val: Sequence[np.ndarray], out: Path,
+                  features_model, build_quantizer, runner, *, rf: int, hop: int,
+                  splits: Sequence[tuple[int, int]], k: int, seed: int, algorithm: str,
+                  max_frames: int, val_fraction: float):
+    """Fits standardisation and codebooks on the features (`features_model`, run by `runner`)
+    of the `train` takes, saves `build_quantizer(mean, std, books)` as OUT/audio_quantizer.onnx
+    and measures it on both parts. Returns (path, features, mean, std, books, metrics)."""
+    import onnx
+
+    out.mkdir(parents=True, exist_ok=True)
+    feats = runner(features_model)
+    xtr = np.concatenate([run_long(feats, w, rf, hop) for w in train if len(w) >= rf], 0)
+    xva = [run_long(feats, w, rf, hop) for w in val if len(w) >= rf]
+    mean, std = fit_standardization(xtr)
+    books = fit_codebooks((xtr - mean) / std, splits, k, seed, algorithm, max_frames)
+
+    model = build_quantizer(mean, std, books)
+    path = out / "audio_quantizer.onnx"
+    onnx.save_model(model, str(path))
+    quant = runner(model)
+    tva = np.concatenate([run_long(quant, w, rf, hop) for w in val if len(w) >= rf], 0)
+    ttr = np.concatenate([run_long(quant, w, rf, hop) for w in train if len(w) >= rf], 0)
+    xva_s = (np.concatenate(xva, 0) - mean) / std
+    metrics = {"held_out": code_metrics(tva, [k, k]),
+               "train": code_metrics(ttr, [k, k]),
+               "held_out_relative_distortion": distortion(xva_s, tva, books, splits),
+               "held_out_minutes": round(sum(map(len, val)) / SAMPLE_RATE / 60, 3),
+               "train_minutes": round(sum(map(len, train)) / SAMPLE_RATE / 60, 3),
+               "split": f"tail: last {val_fraction:.0%} of every take held out"}
+    return path, feats, mean, std, books, metrics
+
+
 def write_quantizer_card(onnx_path: Path, *, name: str, kind: str, groups: Sequence[int],
                          hop: int, rf: int, data: list[dict], config: dict, metrics: dict,
                          notes: str, probe: np.ndarray) -> Path:
