@@ -2,21 +2,10 @@
 //! library and through the built binary.
 
 use qpgesture::corpus::check::check;
-use std::path::PathBuf;
 use std::process::Command;
 
-fn shared_data() -> Option<PathBuf> {
-    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data"));
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!(
-            "skipping: real data not found at {} (../shared/data)",
-            dir.display()
-        );
-        None
-    }
-}
+mod real_data;
+use real_data::shared_data;
 
 #[test]
 fn real_takes_are_usable() {

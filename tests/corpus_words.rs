@@ -2,20 +2,10 @@
 //! GENEA TSV and JSON.
 
 use qpgesture::corpus::words::{read_words, Word};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-fn shared_data() -> Option<PathBuf> {
-    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data"));
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!(
-            "skipping: real data not found at {} (../shared/data)",
-            dir.display()
-        );
-        None
-    }
-}
+mod real_data;
+use real_data::shared_data;
 
 const SHORT: &str = "File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n\n0\n3\n<exists>\n2\n\"IntervalTier\"\n\"phones\"\n0\n3\n1\n0\n3\n\"AA\"\n\"IntervalTier\"\n\"WORDS\"\n0\n3\n4\n0\n0.5\n\"sil\"\n0.5\n1.25\n\"naïve\"\n1.25\n2\n\"\"\n2\n3\n\"café\"\n";
 
