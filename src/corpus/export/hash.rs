@@ -4,21 +4,15 @@
 use crate::corpus::discover::TakeFiles;
 use crate::{Error, Result};
 use sha2::{Digest, Sha256};
-use std::io::Read;
+use std::io::BufReader;
 
 pub fn corpus_sha256(takes: &[TakeFiles]) -> Result<String> {
     let mut hasher = Sha256::new();
-    let mut buf = vec![0u8; 1 << 16];
     for take in takes {
         for path in take.files() {
-            let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-            loop {
-                let n = file.read(&mut buf).map_err(|e| Error::io(path, e))?;
-                if n == 0 {
-                    break;
-                }
-                hasher.update(&buf[..n]);
-            }
+            let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+            std::io::copy(&mut BufReader::with_capacity(1 << 16, file), &mut hasher)
+                .map_err(|e| Error::io(path, e))?;
         }
     }
     Ok(hex::encode(hasher.finalize()))
