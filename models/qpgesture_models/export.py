@@ -78,17 +78,24 @@ def _compare_ort(path: Path, feeds: dict, torch_outs: dict, atol=1e-4, rtol=1e-3
 
 # ---------------------------------------------------------------- VQ-VAE
 
-def load_vqvae(checkpoint):
+def _load_model(checkpoint, kind: str, label: str, build):
+    """(model in eval mode, checkpoint dict) of a `kind` checkpoint (a path or the dict itself);
+    `build(config_dict)` makes the untrained model."""
     from .training import load_checkpoint
-    from .vqvae import VQVAE, VQVAEConfig
 
     st = load_checkpoint(checkpoint) if not isinstance(checkpoint, dict) else checkpoint
-    if st.get("kind") != "vqvae":
-        raise SystemExit(f"{checkpoint} is not a VQ-VAE checkpoint")
-    m = VQVAE(VQVAEConfig.from_dict(st["config"]))
+    if st.get("kind") != kind:
+        raise SystemExit(f"{checkpoint} is not a {label} checkpoint")
+    m = build(st["config"])
     m.load_state_dict(st["model"])
     m.eval()
     return m, st
+
+
+def load_vqvae(checkpoint):
+    from .vqvae import VQVAE, VQVAEConfig
+
+    return _load_model(checkpoint, "vqvae", "VQ-VAE", lambda c: VQVAE(VQVAEConfig.from_dict(c)))
 
 
 def _probe_codes(model, n_codes: int = 8, tries: int = 64):
@@ -184,15 +191,9 @@ def _vq_metrics(st) -> dict:
 
 def load_phase(checkpoint):
     from .phase import PhaseAutoencoder, PhaseConfig
-    from .training import load_checkpoint
 
-    st = load_checkpoint(checkpoint) if not isinstance(checkpoint, dict) else checkpoint
-    if st.get("kind") != "phase":
-        raise SystemExit(f"{checkpoint} is not a phase checkpoint")
-    m = PhaseAutoencoder(PhaseConfig.from_dict(st["config"]))
-    m.load_state_dict(st["model"])
-    m.eval()
-    return m, st
+    return _load_model(checkpoint, "phase", "phase",
+                       lambda c: PhaseAutoencoder(PhaseConfig.from_dict(c)))
 
 
 def phase_probe(model, batch: int = 1, seed: int = 11) -> np.ndarray:
