@@ -1,0 +1,3 @@
+//! Matching (DESIGN.md §6): the pieces of one matching step.
+
+pub mod levenshtein;
