@@ -25,13 +25,23 @@ impl TakeFrames {
     }
 }
 
-/// The unstandardised features and velocity of `motion` (or of its mirror image).
-pub fn take_frames(motion: &Motion, mirrored: bool) -> Result<TakeFrames> {
+/// The unstandardised features and velocity of `motion` and, when `with_mirror`, of its mirror
+/// image (both from one resampling to 60 fps).
+pub fn take_frames(motion: &Motion, with_mirror: bool) -> Result<(TakeFrames, Option<TakeFrames>)> {
     let at_60 = resample(motion, FPS);
-    let motion = if mirrored { mirror(&at_60) } else { at_60 };
+    let original = frames_of(&at_60)?;
+    let mirrored = if with_mirror {
+        Some(frames_of(&mirror(&at_60))?)
+    } else {
+        None
+    };
+    Ok((original, mirrored))
+}
+
+fn frames_of(motion: &Motion) -> Result<TakeFrames> {
     let map = JointMap::resolve(&motion.skeleton);
     map.check(&motion.skeleton)?;
-    let features = features(&motion, &map)?;
+    let features = features(motion, &map)?;
     let velocity = rotational_velocity(&features, FPS);
     Ok(TakeFrames { features, velocity })
 }

@@ -264,18 +264,14 @@ fn load_take(
     for p in &report.problems {
         tracing::warn!("take {}: {}", files.name, p.message);
     }
-    let original = frames::take_frames(&motion, false)?;
-    let mirror = if options.mirror {
-        Some(Exported {
-            name: files.name.clone(),
-            mirrored: true,
-            source_fps: motion.fps,
-            frames: frames::take_frames(&motion, true)?,
-            original: index,
-        })
-    } else {
-        None
-    };
+    let (original, mirrored) = frames::take_frames(&motion, options.mirror)?;
+    let mirror = mirrored.map(|frames| Exported {
+        name: files.name.clone(),
+        mirrored: true,
+        source_fps: motion.fps,
+        frames,
+        original: index,
+    });
     let take = Exported {
         name: files.name.clone(),
         mirrored: false,
