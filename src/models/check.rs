@@ -130,10 +130,15 @@ pub fn check_model(card: &Path, config: &SessionConfig) -> Result<ModelCheck> {
             .map(str::to_string)
     };
     let role = field("role").and_then(|r| serde_json::from_value(serde_json::json!(r)).ok());
-    let sha256 = field("file")
-        .and_then(|f| sha256_file(&card.parent().unwrap_or(Path::new(".")).join(f)).ok())
-        .map(|h| h[..12].to_string());
-    let outcome = match probe_model(card, config) {
+    let loaded = Model::load(card, config);
+    // A loaded card's sha256 is its model file's (the card load verified it): hash only once.
+    let sha256 = match &loaded {
+        Ok(model) => Some(model.card().card.sha256.to_ascii_lowercase()),
+        Err(_) => field("file")
+            .and_then(|f| sha256_file(&card.parent().unwrap_or(Path::new(".")).join(f)).ok()),
+    }
+    .map(|h| h[..12].to_string());
+    let outcome = match loaded.and_then(probe_model) {
         Ok(outcome) => outcome,
         Err(e) if e.kind() == ErrorKind::Unavailable => return Err(e),
         Err(e) => Outcome::Refused(e.to_string()),
@@ -147,8 +152,7 @@ pub fn check_model(card: &Path, config: &SessionConfig) -> Result<ModelCheck> {
     })
 }
 
-fn probe_model(card: &Path, config: &SessionConfig) -> Result<Outcome> {
-    let model = Model::load(card, config)?;
+fn probe_model(model: Model) -> Result<Outcome> {
     let probe = run_probe(&model)?;
     let reference = if model.card().role() == Role::TextEncoder {
         Some(reference_check(&TextEncoder::from_model(model)?)?)
