@@ -1,0 +1,83 @@
+//! Step 2: per code, the smallest audio distance over the eligible positions holding it, and
+//! that position (ties: the first position).
+
+use super::data::MatchData;
+use crate::matching::levenshtein::{min_per_code, QueryMasks, NO_POSITION};
+use crate::{Error, Result};
+
+/// Levenshtein distances between the query (already in `masks`) and every eligible window.
+/// Codes never seen get `u32::MAX` and [`NO_POSITION`].
+pub(crate) fn levenshtein_min(
+    data: &MatchData,
+    masks: &QueryMasks,
+    eligible: impl Fn(usize) -> bool,
+    dist: &mut [u32],
+    pos: &mut [u32],
+) -> Result<()> {
+    let p = data.parts();
+    min_per_code(
+        masks,
+        p.audio_windows,
+        p.window,
+        p.codes,
+        eligible,
+        dist,
+        pos,
+    )
+}
+
+/// Cosine distances between continuous features (the "w/o wavvq" ablation). Codes never seen
+/// get `f32::INFINITY` and [`NO_POSITION`].
+pub(crate) fn cosine_min(
+    data: &MatchData,
+    query: &[f32],
+    eligible: impl Fn(usize) -> bool,
+    dist: &mut [f32],
+    pos: &mut [u32],
+) -> Result<()> {
+    let p = data.parts();
+    let features = p.audio_features.ok_or_else(|| {
+        Error::mismatch(
+            "match data",
+            "the cosine audio ablation needs per-position audio features, which this database lacks",
+        )
+    })?;
+    let d = p.audio_feature_dim;
+    if query.len() != d {
+        return Err(Error::invalid(format!(
+            "audio features of {} numbers, the database has {d}",
+            query.len()
+        )));
+    }
+    let query_norm = norm(query);
+    dist.fill(f32::INFINITY);
+    pos.fill(NO_POSITION);
+    for (position, &code) in p.codes.iter().enumerate() {
+        if !eligible(position) {
+            continue;
+        }
+        let row = &features[position * d..(position + 1) * d];
+        let x = cosine_distance(query, query_norm, row);
+        let code = code as usize;
+        if x < dist[code] {
+            dist[code] = x;
+            pos[code] = position as u32;
+        }
+    }
+    Ok(())
+}
+
+pub(crate) fn norm(x: &[f32]) -> f32 {
+    x.iter().map(|v| v * v).sum::<f32>().sqrt()
+}
+
+/// `1 − a·b / (|a| |b|)`; a zero vector has similarity 0 (as scikit-learn's paired cosine).
+pub(crate) fn cosine_distance(a: &[f32], a_norm: f32, b: &[f32]) -> f32 {
+    let dot: f32 = a.iter().zip(b).map(|(x, y)| x * y).sum();
+    let denom = a_norm * norm(b);
+    if denom > 0.0 {
+        1.0 - dot / denom
+    } else {
+        1.0
+    }
+}

@@ -1,0 +1,459 @@
+//! The step itself (DESIGN.md §6, steps 1–6) over reusable scratch.
+
+use super::audio::{cosine_min, levenshtein_min};
+use super::controls::{AudioMetric, Controls};
+use super::data::MatchData;
+use super::phase::{phase_distance, velocity_distance};
+use super::pose::{frequency_order, ranks_from_order};
+use super::rank::{ranks_f32, ranks_u32};
+use super::state::{rng_for, RNG_MISMATCHED};
+use super::text::text_min;
+use super::{Candidate, Modality, RankDistance, StepChoice, StepInput};
+use crate::matching::levenshtein::{QueryMasks, MAX_QUERY_LEN, NO_POSITION};
+use crate::{Error, Result};
+use rand::Rng;
+
+/// The scratch of a step, sized for one database: after [`Matcher::new`] a step allocates
+/// nothing (a database of another size resizes it once).
+#[derive(Debug, Clone)]
+pub struct Matcher {
+    allowed: Vec<bool>,
+    pose_rank: Vec<u32>,
+    freq_rank: Vec<u32>,
+    freq_order: Vec<u16>,
+    /// Address and length of the frequency slice `freq_order` was computed from.
+    freq_source: (usize, usize),
+    audio_dist_u32: Vec<u32>,
+    audio_dist: Vec<f32>,
+    audio_pos: Vec<u32>,
+    audio_rank: Vec<u32>,
+    text_dist: Vec<f32>,
+    text_pos: Vec<u32>,
+    text_rank: Vec<u32>,
+    sentence_dist: Vec<f32>,
+    score: Vec<f64>,
+    order: Vec<u32>,
+    buckets: Vec<u32>,
+    masks: QueryMasks,
+}
+
+/// Which per-code arrays a candidate list is built from.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Source {
+    Audio,
+    Text,
+    Pose,
+}
+
+impl Matcher {
+    pub fn new(data: &MatchData) -> Matcher {
+        let mut m = Matcher {
+            allowed: Vec::new(),
+            pose_rank: Vec::new(),
+            freq_rank: Vec::new(),
+            freq_order: Vec::new(),
+            freq_source: (0, usize::MAX),
+            audio_dist_u32: Vec::new(),
+            audio_dist: Vec::new(),
+            audio_pos: Vec::new(),
+            audio_rank: Vec::new(),
+            text_dist: Vec::new(),
+            text_pos: Vec::new(),
+            text_rank: Vec::new(),
+            sentence_dist: Vec::new(),
+            score: Vec::new(),
+            order: Vec::new(),
+            buckets: Vec::new(),
+            masks: QueryMasks::new(),
+        };
+        m.fit(data);
+        m
+    }
+
+    /// The total capacity of the scratch, in elements: constant across steps on one database.
+    pub fn scratch_capacity(&self) -> usize {
+        self.allowed.capacity()
+            + self.pose_rank.capacity()
+            + self.freq_rank.capacity()
+            + self.freq_order.capacity()
+            + self.audio_dist_u32.capacity()
+            + self.audio_dist.capacity()
+            + self.audio_pos.capacity()
+            + self.audio_rank.capacity()
+            + self.text_dist.capacity()
+            + self.text_pos.capacity()
+            + self.text_rank.capacity()
+            + self.sentence_dist.capacity()
+            + self.score.capacity()
+            + self.order.capacity()
+            + self.buckets.capacity()
+    }
+
+    fn fit(&mut self, data: &MatchData) {
+        let c = data.codebook_size();
+        if self.allowed.len() != c {
+            self.allowed = vec![true; c];
+            self.pose_rank = vec![0; c];
+            self.freq_rank = vec![0; c];
+            self.freq_order = Vec::with_capacity(c);
+            self.audio_dist_u32 = vec![0; c];
+            self.audio_dist = vec![0.0; c];
+            self.audio_pos = vec![0; c];
+            self.audio_rank = vec![0; c];
+            self.text_dist = vec![0.0; c];
+            self.text_pos = vec![0; c];
+            self.text_rank = vec![0; c];
+            self.score = vec![0.0; c];
+            self.order = Vec::with_capacity(c);
+            self.freq_source = (0, usize::MAX);
+        }
+        if self.sentence_dist.len() != data.sentence_count() {
+            self.sentence_dist = vec![0.0; data.sentence_count()];
+        }
+        // A Levenshtein distance is at most the longer string's length; one more bucket holds
+        // the codes never seen.
+        let buckets = MAX_QUERY_LEN.max(data.window()) + 2;
+        if self.buckets.len() != buckets {
+            self.buckets = vec![0; buckets];
+        }
+        let frequency = data.parts().frequency;
+        let source = (frequency.as_ptr() as usize, frequency.len());
+        if self.freq_source != source {
+            frequency_order(frequency, &mut self.freq_order);
+            self.freq_source = source;
+        }
+    }
+
+    /// One step: the codes to emit after `input.state` for `input`'s speech.
+    pub fn step(
+        &mut self,
+        data: &MatchData,
+        input: &StepInput,
+        controls: &Controls,
+    ) -> Result<StepChoice> {
+        self.fit(data);
+        let state = input.state;
+        let prev = state.prev_code as usize;
+        if prev >= data.codebook_size() {
+            return Err(Error::invalid(format!(
+                "previous code {prev} of a codebook of {}",
+                data.codebook_size()
+            )));
+        }
+        let restricted = controls.fill_mask(data, &mut self.allowed)?;
+        let allowed = &self.allowed;
+        // A segment may start at p when a full step follows and all its codes are allowed.
+        let eligible = |p: usize| {
+            data.has_step(p)
+                && (!restricted || data.segment(p).iter().all(|&k| allowed[k as usize]))
+        };
+
+        // Step 1.
+        ranks_from_order(data.pose_order(prev), allowed, &mut self.pose_rank);
+        ranks_from_order(&self.freq_order, allowed, &mut self.freq_rank);
+
+        let ablation = controls.ablation;
+        if ablation.mismatched {
+            let count = (0..data.positions()).filter(|&p| eligible(p)).count();
+            if count == 0 {
+                return Err(no_segment());
+            }
+            let pick = rng_for(controls.seed, state.step, RNG_MISMATCHED).random_range(0..count);
+            let position = (0..data.positions())
+                .filter(|&p| eligible(p))
+                .nth(pick)
+                .ok_or_else(no_segment)?;
+            let code = data.code(position) as usize;
+            let first = Candidate {
+                modality: Modality::Random,
+                code: code as u32,
+                position: position as u32,
+                order: 0,
+                pose_rank: self.pose_rank[code],
+                frequency_rank: self.freq_rank[code],
+                frequency_term: f64::from(self.freq_rank[code])
+                    * f64::from(controls.frequency_weight),
+                audio: None,
+                text: None,
+                score: 0.0,
+                phase_distance: None,
+                velocity_distance: None,
+            };
+            return Ok(StepChoice {
+                codes: data.segment(position),
+                position: position as u32,
+                winner: Modality::Random,
+                first,
+                second: None,
+            });
+        }
+
+        // Step 2.
+        if ablation.audio {
+            match ablation.audio_metric {
+                AudioMetric::Levenshtein => {
+                    if input.audio_window.len() != data.window() {
+                        return Err(Error::invalid(format!(
+                            "audio window of {} symbols, the database's windows have {}",
+                            input.audio_window.len(),
+                            data.window()
+                        )));
+                    }
+                    self.masks.set_query(input.audio_window)?;
+                    levenshtein_min(
+                        data,
+                        &self.masks,
+                        eligible,
+                        &mut self.audio_dist_u32,
+                        &mut self.audio_pos,
+                    )?;
+                    ranks_u32(
+                        &self.audio_dist_u32,
+                        allowed,
+                        &mut self.buckets,
+                        &mut self.audio_rank,
+                    );
+                    for (out, &d) in self.audio_dist.iter_mut().zip(&self.audio_dist_u32) {
+                        *out = if d == u32::MAX {
+                            f32::INFINITY
+                        } else {
+                            d as f32
+                        };
+                    }
+                }
+                AudioMetric::Cosine => {
+                    let query = input.audio_features.ok_or_else(|| {
+                        Error::invalid(
+                            "the cosine audio ablation needs the test window's audio features",
+                        )
+                    })?;
+                    cosine_min(
+                        data,
+                        query,
+                        eligible,
+                        &mut self.audio_dist,
+                        &mut self.audio_pos,
+                    )?;
+                    ranks_f32(
+                        &self.audio_dist,
+                        allowed,
+                        &mut self.order,
+                        &mut self.audio_rank,
+                    );
+                }
+            }
+        }
+
+        // Step 3: text counts only with a context and a database position that has words.
+        let text_on = match (ablation.text, input.text) {
+            (true, Some(query)) => text_min(
+                data,
+                query,
+                eligible,
+                &mut self.sentence_dist,
+                &mut self.text_dist,
+                &mut self.text_pos,
+            )?,
+            _ => false,
+        };
+        if text_on {
+            ranks_f32(
+                &self.text_dist,
+                allowed,
+                &mut self.order,
+                &mut self.text_rank,
+            );
+        }
+
+        // Step 4.
+        let k = controls.candidate_rank;
+        let (first, second) = match (ablation.audio, text_on) {
+            (true, true) => {
+                let a = self.nth(Source::Audio, k, Modality::Audio, controls, true, true);
+                let t = self.nth(Source::Text, k, Modality::Text, controls, true, true);
+                (a, t)
+            }
+            (true, false) => self.two(
+                Source::Audio,
+                k,
+                [Modality::Audio, Modality::AudioSecond],
+                controls,
+                true,
+                false,
+            ),
+            (false, true) => self.two(
+                Source::Text,
+                k,
+                [Modality::Text, Modality::TextSecond],
+                controls,
+                false,
+                true,
+            ),
+            (false, false) => {
+                self.audio_pos.fill(NO_POSITION);
+                for p in (0..data.positions()).filter(|&p| eligible(p)) {
+                    let slot = &mut self.audio_pos[data.code(p) as usize];
+                    if *slot == NO_POSITION {
+                        *slot = p as u32;
+                    }
+                }
+                self.two(
+                    Source::Pose,
+                    k,
+                    [Modality::Pose, Modality::PoseSecond],
+                    controls,
+                    false,
+                    false,
+                )
+            }
+        };
+        let (mut first, mut second) = match (first, second) {
+            (Some(a), b) => (a, b),
+            (None, Some(b)) => (b, None),
+            (None, None) => return Err(no_segment()),
+        };
+
+        // Step 5.
+        let guide = |c: &mut Candidate| -> Result<f32> {
+            let start = data.first_frame(c.position as usize);
+            if ablation.phase {
+                let d = phase_distance(&state.phase_tail, |i| data.phase_frame(start + i));
+                c.phase_distance = Some(d);
+                Ok(d)
+            } else {
+                let v = data.velocity_first(c.position as usize).ok_or_else(|| {
+                    Error::mismatch(
+                        "match data",
+                        "the no-phase ablation needs per-position velocities, which this database lacks",
+                    )
+                })?;
+                let d = velocity_distance(&state.velocity_tail[..v.len()], v);
+                c.velocity_distance = Some(d);
+                Ok(d)
+            }
+        };
+        let d_first = guide(&mut first)?;
+        let mut winner = first;
+        if let Some(second) = second.as_mut() {
+            // Ties keep the first candidate.
+            if guide(second)? < d_first {
+                winner = *second;
+            }
+        }
+
+        // Step 6.
+        Ok(StepChoice {
+            codes: data.segment(winner.position as usize),
+            position: winner.position,
+            winner: winner.modality,
+            first,
+            second,
+        })
+    }
+
+    /// The k-th and (k+1)-th candidates of one source (k clamped so that the pair exists when
+    /// two candidates do).
+    fn two(
+        &mut self,
+        source: Source,
+        k: usize,
+        modalities: [Modality; 2],
+        controls: &Controls,
+        audio: bool,
+        text: bool,
+    ) -> (Option<Candidate>, Option<Candidate>) {
+        let n = self.order_codes(source, controls);
+        if n == 0 {
+            return (None, None);
+        }
+        let k = k.min(n.saturating_sub(2));
+        let first = self.candidate(source, k, modalities[0], controls, audio, text);
+        let second = (k + 1 < n)
+            .then(|| self.candidate(source, k + 1, modalities[1], controls, audio, text));
+        (Some(first), second)
+    }
+
+    /// The k-th candidate of one source (k clamped to the last).
+    fn nth(
+        &mut self,
+        source: Source,
+        k: usize,
+        modality: Modality,
+        controls: &Controls,
+        audio: bool,
+        text: bool,
+    ) -> Option<Candidate> {
+        let n = self.order_codes(source, controls);
+        (n > 0).then(|| self.candidate(source, k.min(n - 1), modality, controls, audio, text))
+    }
+
+    /// Fills `order` with the allowed codes that have a position for `source`, by weighted rank
+    /// sum, ties to the lower code id; returns how many.
+    fn order_codes(&mut self, source: Source, controls: &Controls) -> usize {
+        let w = controls.weights;
+        let (pos, rank, weight) = match source {
+            Source::Audio => (&self.audio_pos, Some(&self.audio_rank), w.audio),
+            Source::Text => (&self.text_pos, Some(&self.text_rank), w.text),
+            Source::Pose => (&self.audio_pos, None, 0.0),
+        };
+        let fw = f64::from(controls.frequency_weight);
+        self.order.clear();
+        for code in 0..self.allowed.len() {
+            if !self.allowed[code] || pos[code] == NO_POSITION {
+                continue;
+            }
+            let modality = rank.map_or(0.0, |r| f64::from(weight) * f64::from(r[code]));
+            self.score[code] = f64::from(w.pose) * f64::from(self.pose_rank[code])
+                + fw * f64::from(self.freq_rank[code])
+                + modality;
+            self.order.push(code as u32);
+        }
+        let score = &self.score;
+        self.order.sort_unstable_by(|&a, &b| {
+            score[a as usize]
+                .total_cmp(&score[b as usize])
+                .then(a.cmp(&b))
+        });
+        self.order.len()
+    }
+
+    fn candidate(
+        &self,
+        source: Source,
+        index: usize,
+        modality: Modality,
+        controls: &Controls,
+        audio: bool,
+        text: bool,
+    ) -> Candidate {
+        let code = self.order[index] as usize;
+        let position = match source {
+            Source::Audio | Source::Pose => self.audio_pos[code],
+            Source::Text => self.text_pos[code],
+        };
+        Candidate {
+            modality,
+            code: code as u32,
+            position,
+            order: index as u32,
+            pose_rank: self.pose_rank[code],
+            frequency_rank: self.freq_rank[code],
+            frequency_term: f64::from(self.freq_rank[code]) * f64::from(controls.frequency_weight),
+            audio: audio.then(|| RankDistance {
+                rank: self.audio_rank[code],
+                distance: self.audio_dist[code],
+            }),
+            text: text.then(|| RankDistance {
+                rank: self.text_rank[code],
+                distance: self.text_dist[code],
+            }),
+            score: self.score[code],
+            phase_distance: None,
+            velocity_distance: None,
+        }
+    }
+}
+
+fn no_segment() -> Error {
+    Error::invalid("no database segment satisfies the controls")
+}
