@@ -231,11 +231,16 @@ def load_audio(args) -> apq.AudioSet:
 
 
 def run(args) -> int:
+    return run_fit(args, fit, "mel-pq")
+
+
+def run_fit(args, fit, kind: str) -> int:
+    """A `fit-*` command: `fit` on the audio of `args` (see `add_fit_args`), then a summary."""
     s = load_audio(args)
     m = fit(s, Path(args.out), seed=args.seed, val_fraction=args.val_fraction,
             algorithm=args.algorithm, max_frames=args.max_frames, k=args.codes)
     h = m["held_out"]
-    print(f"mel-pq: {s.minutes:.1f} min of audio; held-out usage/perplexity "
+    print(f"{kind}: {s.minutes:.1f} min of audio; held-out usage/perplexity "
           f"g0 {h['group0']['usage']:.2f}/{h['group0']['perplexity']:.1f}, "
           f"g1 {h['group1']['usage']:.2f}/{h['group1']['perplexity']:.1f} -> {args.out}")
     return 0

@@ -29,7 +29,7 @@ import numpy as np
 
 from . import audio_pq as apq
 from . import onnx_graph as og
-from .audio_melpq import add_fit_args, load_audio
+from .audio_melpq import add_fit_args, run_fit
 
 NAME = "oww-kmeans"
 SR = 16000
@@ -199,11 +199,4 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    s = load_audio(args)
-    m = fit(s, Path(args.out), seed=args.seed, val_fraction=args.val_fraction,
-            algorithm=args.algorithm, max_frames=args.max_frames, k=args.codes)
-    h = m["held_out"]
-    print(f"oww-kmeans: {s.minutes:.1f} min of audio; held-out usage/perplexity "
-          f"g0 {h['group0']['usage']:.2f}/{h['group0']['perplexity']:.1f}, "
-          f"g1 {h['group1']['usage']:.2f}/{h['group1']['perplexity']:.1f} -> {args.out}")
-    return 0
+    return run_fit(args, fit, "oww-kmeans")
