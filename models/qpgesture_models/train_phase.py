@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from . import tensors as tz
-from .training import (Timer, add_common_args, restore, resume_or_new, save_checkpoint,
-                       seed_everything, set_threads, write_json)
+from .training import (Timer, add_common_args, restore, save_checkpoint, seed_everything,
+                       start_run, write_json)
 
 
 def register(sub) -> None:
@@ -63,13 +63,9 @@ def train(tensors_path, out, config="small", epochs=None, seed=1, resume=False, 
 
     from .phase import PhaseAutoencoder, PhaseConfig, get_config
 
-    set_threads(threads)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    ckpt_path = out / "checkpoint.pt"
-    t = tz.load(tensors_path)
-    state, cfg, seed = resume_or_new(ckpt_path, resume, "phase", "phase", t, tensors_path, config,
-                                     epochs, config_overrides, PhaseConfig, get_config, seed)
+    out, ckpt_path, t, state, cfg, seed = start_run(
+        tensors_path, out, threads, resume, "phase", "phase", config, epochs, config_overrides,
+        PhaseConfig, get_config, seed)
     if cfg.fps != t.fps:
         raise SystemExit(f"tensors are {t.fps} fps, the phase config expects {cfg.fps}")
     sp = tz.split(t, cfg.val_fraction)

@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from . import tensors as tz
-from .training import (Timer, add_common_args, restore, resume_or_new, save_checkpoint,
-                       seed_everything, set_threads, write_json)
+from .training import (Timer, add_common_args, restore, save_checkpoint, seed_everything,
+                       start_run, write_json)
 
 VAL_CHUNK = 3600  # frames per validation decode (a multiple of 8)
 
@@ -66,13 +66,9 @@ def train(tensors_path, out, config="small", epochs=None, seed=1, resume=False, 
 
     from .vqvae import VQVAE, VQVAEConfig, get_config, perplexity
 
-    set_threads(threads)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    ckpt_path = out / "checkpoint.pt"
-    t = tz.load(tensors_path)
-    state, cfg, seed = resume_or_new(ckpt_path, resume, "vqvae", "VQ-VAE", t, tensors_path, config,
-                                     epochs, config_overrides, VQVAEConfig, get_config, seed)
+    out, ckpt_path, t, state, cfg, seed = start_run(
+        tensors_path, out, threads, resume, "vqvae", "VQ-VAE", config, epochs, config_overrides,
+        VQVAEConfig, get_config, seed)
     sp = tz.split(t, cfg.val_fraction)
     seed_everything(seed)
     model = VQVAE(cfg)

@@ -50,10 +50,26 @@ def write_json(path: Path, obj) -> None:
     os.replace(tmp, path)
 
 
-def resume_or_new(ckpt_path: Path, resume: bool, kind: str, label: str, t, tensors_path, config,
-                  epochs, overrides, config_cls, get_config, seed: int):
-    """The run's (state, config, seed): from `ckpt_path` when resuming and it exists (it must be a
-    `kind` checkpoint of the same corpus; `epochs` still overrides), else a fresh `config`."""
+def start_run(tensors_path, out, threads, resume: bool, kind: str, label: str, config, epochs,
+              overrides, config_cls, get_config, seed: int):
+    """Sets the torch threads, creates `out` and loads the tensors. Returns (out, checkpoint path,
+    tensors, state, config, seed): state, config and seed from OUT/checkpoint.pt when resuming and
+    it exists (it must be a `kind` checkpoint of the same corpus; `epochs` still overrides), else
+    no state and a fresh `config`."""
+    from . import tensors as tz
+
+    set_threads(threads)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    ckpt_path = out / "checkpoint.pt"
+    t = tz.load(tensors_path)
+    state, cfg, seed = _resume_or_new(ckpt_path, resume, kind, label, t, tensors_path, config,
+                                      epochs, overrides, config_cls, get_config, seed)
+    return out, ckpt_path, t, state, cfg, seed
+
+
+def _resume_or_new(ckpt_path: Path, resume: bool, kind: str, label: str, t, tensors_path, config,
+                   epochs, overrides, config_cls, get_config, seed: int):
     if not (resume and ckpt_path.exists()):
         return None, get_config(config, epochs=epochs, **(overrides or {})), seed
     state = load_checkpoint(ckpt_path)
