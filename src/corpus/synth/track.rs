@@ -43,11 +43,6 @@ impl Track {
         self.transitions.last().map_or(0.0, |t| t.end)
     }
 
-    /// The pose after the last transition.
-    pub fn end_pose(&self) -> LimbPose {
-        self.transitions.last().map_or(self.rest, |t| t.to)
-    }
-
     /// Appends a transition. One that would start before the previous one ends starts when it
     /// ends instead (keeping its end when it can), so transitions never overlap.
     pub fn push(&mut self, start: f64, end: f64, to: LimbPose) {
