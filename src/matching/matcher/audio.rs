@@ -68,15 +68,33 @@ pub(crate) fn cosine_min(
 }
 
 pub(crate) fn norm(x: &[f32]) -> f32 {
-    x.iter().map(|v| v * v).sum::<f32>().sqrt()
+    dot(x, x).sqrt()
+}
+
+/// The dot product over 8 independent partial sums, which the compiler turns into SIMD (a single
+/// running sum must stay sequential under IEEE rounding).
+pub(crate) fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let mut acc = [0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail: f32 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for ((s, x), y) in acc.iter_mut().zip(x).zip(y) {
+            *s += x * y;
+        }
+    }
+    acc.iter().sum::<f32>() + tail
 }
 
 /// `1 − a·b / (|a| |b|)`; a zero vector has similarity 0 (as scikit-learn's paired cosine).
 pub(crate) fn cosine_distance(a: &[f32], a_norm: f32, b: &[f32]) -> f32 {
-    let dot: f32 = a.iter().zip(b).map(|(x, y)| x * y).sum();
     let denom = a_norm * norm(b);
     if denom > 0.0 {
-        1.0 - dot / denom
+        1.0 - dot(a, b) / denom
     } else {
         1.0
     }

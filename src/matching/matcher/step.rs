@@ -8,7 +8,7 @@ use super::pose::{frequency_order, ranks_from_order};
 use super::rank::{ranks_f32, ranks_u32};
 use super::state::{rng_for, RNG_MISMATCHED};
 use super::text::text_min;
-use super::{Candidate, Modality, RankDistance, StepChoice, StepInput};
+use super::{Candidate, Modality, RankDistance, StepChoice, StepInput, STEP_CODES};
 use crate::matching::levenshtein::{QueryMasks, MAX_QUERY_LEN, NO_POSITION};
 use crate::{Error, Result};
 use rand::Rng;
@@ -18,6 +18,9 @@ use rand::Rng;
 #[derive(Debug, Clone)]
 pub struct Matcher {
     allowed: Vec<bool>,
+    /// Per position, under restricting controls: a full step starts there and all its codes are
+    /// allowed.
+    segment_ok: Vec<bool>,
     pose_rank: Vec<u32>,
     freq_rank: Vec<u32>,
     freq_order: Vec<u16>,
@@ -49,6 +52,7 @@ impl Matcher {
     pub fn new(data: &MatchData) -> Matcher {
         let mut m = Matcher {
             allowed: Vec::new(),
+            segment_ok: Vec::new(),
             pose_rank: Vec::new(),
             freq_rank: Vec::new(),
             freq_order: Vec::new(),
@@ -73,6 +77,7 @@ impl Matcher {
     /// The total capacity of the scratch, in elements: constant across steps on one database.
     pub fn scratch_capacity(&self) -> usize {
         self.allowed.capacity()
+            + self.segment_ok.capacity()
             + self.pose_rank.capacity()
             + self.freq_rank.capacity()
             + self.freq_order.capacity()
@@ -106,6 +111,9 @@ impl Matcher {
             self.score = vec![0.0; c];
             self.order = Vec::with_capacity(c);
             self.freq_source = (0, usize::MAX);
+        }
+        if self.segment_ok.len() != data.positions() {
+            self.segment_ok = vec![false; data.positions()];
         }
         if self.sentence_dist.len() != data.sentence_count() {
             self.sentence_dist = vec![0.0; data.sentence_count()];
@@ -142,10 +150,26 @@ impl Matcher {
         }
         let restricted = controls.fill_mask(data, &mut self.allowed)?;
         let allowed = &self.allowed;
+        if restricted {
+            // The allowed codes in a row from p on; a step's positions are consecutive.
+            let mut run = 0usize;
+            for (p, ok) in self.segment_ok.iter_mut().enumerate().rev() {
+                run = if allowed[data.code(p) as usize] {
+                    run + 1
+                } else {
+                    0
+                };
+                *ok = data.has_step(p) && run >= STEP_CODES;
+            }
+        }
+        let segment_ok = &self.segment_ok;
         // A segment may start at p when a full step follows and all its codes are allowed.
         let eligible = |p: usize| {
-            data.has_step(p)
-                && (!restricted || data.segment(p).iter().all(|&k| allowed[k as usize]))
+            if restricted {
+                segment_ok[p]
+            } else {
+                data.has_step(p)
+            }
         };
 
         // Step 1.

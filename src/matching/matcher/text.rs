@@ -1,7 +1,7 @@
 //! Step 3: per code, the smallest cosine distance between the test context and the sentences of
 //! the eligible positions holding it, and that position (ties: the first position).
 
-use super::audio::norm;
+use super::audio::{dot, norm};
 use super::data::{MatchData, NO_SENTENCE};
 use crate::matching::levenshtein::NO_POSITION;
 use crate::{Error, Result};
@@ -35,8 +35,7 @@ pub(crate) fn text_min(
         .chunks_exact(d)
         .zip(sentence_dist.iter_mut())
     {
-        let dot: f32 = query.iter().zip(s).map(|(a, b)| a * b).sum();
-        *out = 1.0 - dot / query_norm;
+        *out = 1.0 - dot(query, s) / query_norm;
     }
     dist.fill(f32::INFINITY);
     pos.fill(NO_POSITION);
