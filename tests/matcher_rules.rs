@@ -917,3 +917,66 @@ fn bad_input_is_an_error_not_a_panic() {
     };
     assert!(MatchData::new(one_sided).is_err());
 }
+
+#[test]
+fn advance_keeps_the_last_code_and_the_last_frames_of_the_segment() {
+    let (mut db, _, ft, context) = audio_and_text();
+    for i in 0..STEP_FRAMES {
+        db.set_phase(ft + i, on_circle(i as f32));
+    }
+    db.vel_last[2 * 7..2 * 8].copy_from_slice(&[3.0, 4.0]);
+    let data = db.data();
+    let mut m = Matcher::new(&data);
+    // Without phase and with equal (zero) velocities the first text candidate wins its tie.
+    let controls = Controls {
+        ablation: Ablation {
+            audio: false,
+            phase: false,
+            ..Ablation::default()
+        },
+        ..speech_only()
+    };
+    let st = state(0);
+    let choice = m
+        .step(&data, &input(&QUERY, Some(&context), &st), &controls)
+        .unwrap();
+    assert_eq!((choice.winner, choice.position), (Modality::Text, 4));
+    let next = st.advance(&data, &choice).unwrap();
+    assert_eq!(next.prev_code, choice.codes[3]);
+    for (i, frame) in next.phase_tail.iter().enumerate() {
+        assert_eq!(frame, &on_circle((STEP_FRAMES - 8 + i) as f32));
+    }
+    // The velocity of the segment's last position (4 + 3).
+    assert_eq!(&next.velocity_tail[..2], &[3.0, 4.0]);
+    assert_eq!(next.step, 1);
+}
+
+#[test]
+fn the_mismatched_baseline_plays_seeded_random_segments() {
+    let db = mixed();
+    let data = db.data();
+    let mut m = Matcher::new(&data);
+    let controls = |seed| Controls {
+        seed,
+        ablation: Ablation {
+            mismatched: true,
+            ..Ablation::default()
+        },
+        ..Controls::default()
+    };
+    let mut positions = std::collections::BTreeSet::new();
+    for seed in 0..32 {
+        let st = state(0);
+        let choice = m
+            .step(&data, &input(&QUERY, None, &st), &controls(seed))
+            .unwrap();
+        assert_eq!(choice.winner, Modality::Random);
+        assert!(choice.second.is_none());
+        let again = m
+            .step(&data, &input(&QUERY, None, &st), &controls(seed))
+            .unwrap();
+        assert_eq!(choice, again);
+        positions.insert(choice.position);
+    }
+    assert!(positions.len() > 2, "positions {positions:?}");
+}
