@@ -2,6 +2,10 @@
 //! window against 108,000 windows of 9 symbols over a 102,400-symbol alphabet, keeping the
 //! per-code minimum over 512 codes. Bit-parallel against the textbook dynamic programme.
 //!
+//! With 102,400 uniform symbols almost no window shares a symbol with the query, and such
+//! windows skip the bit-vector pass; the `dense` case draws from 64 symbols so that nearly every
+//! window runs it: the worst case for skewed real token distributions.
+//!
 //! Run: `cargo bench --bench levenshtein -- --warm-up-time 1 --measurement-time 3`
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -13,6 +17,7 @@ use std::hint::black_box;
 const POSITIONS: usize = 108_000;
 const WIDTH: usize = 9;
 const ALPHABET: u32 = 320 * 320;
+const DENSE_ALPHABET: u32 = 64;
 const CODES: usize = 512;
 
 struct Database {
@@ -23,10 +28,10 @@ struct Database {
 
 /// Windows slide over one token stream, as in a database where window p holds the symbols at
 /// the codes p-4..=p+4; the query is a database window with two symbols changed.
-fn database() -> Database {
+fn database(alphabet: u32) -> Database {
     let mut rng = ChaCha8Rng::seed_from_u64(2023);
     let stream: Vec<u32> = (0..POSITIONS + WIDTH)
-        .map(|_| rng.random_range(0..ALPHABET))
+        .map(|_| rng.random_range(0..alphabet))
         .collect();
     let windows: Vec<u32> = (0..POSITIONS)
         .flat_map(|p| stream[p..p + WIDTH].iter().copied())
@@ -36,8 +41,8 @@ fn database() -> Database {
         .collect();
     let at = rng.random_range(0..POSITIONS);
     let mut query = windows[at * WIDTH..(at + 1) * WIDTH].to_vec();
-    query[2] = rng.random_range(0..ALPHABET);
-    query[6] = rng.random_range(0..ALPHABET);
+    query[2] = rng.random_range(0..alphabet);
+    query[6] = rng.random_range(0..alphabet);
     Database {
         windows,
         codes,
@@ -46,11 +51,28 @@ fn database() -> Database {
 }
 
 fn bench(c: &mut Criterion) {
-    let db = database();
+    let db = database(ALPHABET);
+    let dense = database(DENSE_ALPHABET);
     let mut masks = QueryMasks::new();
     let mut dist = vec![0u32; CODES];
     let mut pos = vec![0u32; CODES];
     let mut group = c.benchmark_group("levenshtein_108k_windows_w9");
+    group.bench_function("bit_parallel_min_per_code_dense_64", |b| {
+        b.iter(|| {
+            masks.set_query(black_box(&dense.query)).unwrap();
+            min_per_code(
+                &masks,
+                black_box(&dense.windows),
+                WIDTH,
+                &dense.codes,
+                |_| true,
+                &mut dist,
+                &mut pos,
+            )
+            .unwrap();
+            black_box(&dist);
+        })
+    });
     group.bench_function("bit_parallel_min_per_code", |b| {
         b.iter(|| {
             masks.set_query(black_box(&db.query)).unwrap();

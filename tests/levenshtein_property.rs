@@ -122,21 +122,25 @@ fn texts_longer_than_a_word() {
 fn min_per_code_equals_naive_loop() {
     let mut rng = ChaCha8Rng::seed_from_u64(42);
     let mut masks = QueryMasks::new();
+    // 300 symbols: windows with and without a common symbol mix, and tie at distance 9.
     for &alphabet in &[
         Alphabet::Range(2),
         Alphabet::Range(4),
+        Alphabet::Range(300),
         Alphabet::Range(102_400),
     ] {
-        for &width in &[0usize, 1, 9, 64] {
+        // 70: wider than the cached match masks, compared one window at a time.
+        for &width in &[0usize, 1, 9, 64, 70] {
             let positions = 2_000;
-            let codebook = 37;
+            // About five windows per code, so that many minima are ties at max(m, width).
+            let codebook = 400;
             let windows = string(&mut rng, alphabet, positions * width);
             // Codes come in runs, as in a clip, with some codes never used.
             let codes: Vec<u32> = (0..positions)
                 .map(|p| ((p / 3) as u32 * 7) % (codebook as u32 - 5))
                 .collect();
             let eligible: Vec<bool> = (0..positions).map(|_| rng.random_bool(0.8)).collect();
-            let query = string(&mut rng, alphabet, width);
+            let query = string(&mut rng, alphabet, width.min(64));
             masks.set_query(&query).unwrap();
 
             let mut dist = vec![0u32; codebook];

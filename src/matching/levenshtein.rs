@@ -26,6 +26,7 @@ pub const MAX_QUERY_LEN: usize = 64;
 const MAX_TABLE_BITS: u32 = 8;
 const MIN_TABLE_BITS: u32 = 4;
 const TABLE_SLOTS: usize = (1 << MAX_TABLE_BITS) + MAX_QUERY_LEN;
+const HOME_MASK: usize = (1 << MAX_TABLE_BITS) - 1;
 
 /// Odd multipliers for Fibonacci hashing, tried in turn until one places every query symbol in
 /// its home slot (for a 9-symbol query, the first one mostly does): then a lookup reads one slot.
@@ -153,7 +154,8 @@ impl QueryMasks {
     /// The home slot of `symbol` (Fibonacci hashing: the top bits of a multiplicative hash).
     #[inline]
     fn home(&self, symbol: u32) -> usize {
-        (symbol.wrapping_mul(self.multiplier) >> self.shift) as usize
+        // The mask changes nothing (shift >= 32 - MAX_TABLE_BITS) but spares bounds checks.
+        ((symbol.wrapping_mul(self.multiplier) >> self.shift) as usize) & HOME_MASK
     }
 
     /// The positions of `symbol` in the query, as a bit set (bit i: query position i).
@@ -173,6 +175,14 @@ impl QueryMasks {
         mask
     }
 
+    /// Whether `text` holds a symbol of the query. When it does not, the distance is exactly
+    /// max(m, n): every symbol of the longer string must be substituted or inserted.
+    #[inline]
+    pub fn shares_symbol(&self, text: &[u32]) -> bool {
+        // One pass without early exit: no branch to mispredict per symbol.
+        text.iter().fold(0, |any, &symbol| any | self.mask(symbol)) != 0
+    }
+
     /// The Levenshtein distance (unit cost insertions, deletions, substitutions) between the
     /// query and `text`. Saturates at `u32::MAX` for texts longer than that.
     pub fn distance(&self, text: &[u32]) -> u32 {
@@ -180,9 +190,13 @@ impl QueryMasks {
         if m == 0 {
             return saturate(text.len());
         }
+        if !self.shares_symbol(text) {
+            return saturate(m.max(text.len()));
+        }
         let mut column = Column::new(m);
+        let last = Column::last_row(m);
         for &symbol in text {
-            column.advance(self.mask(symbol));
+            column.advance(self.mask(symbol), last);
         }
         saturate(column.score)
     }
@@ -197,33 +211,38 @@ impl QueryMasks {
 struct Column {
     pv: u64,
     mv: u64,
-    last: u64,
     score: usize,
 }
 
 impl Column {
-    /// Column 0: D[i][0] = i. Needs m >= 1.
+    /// Column 0: D[i][0] = i.
     #[inline(always)]
     fn new(m: usize) -> Self {
         Column {
             pv: u64::MAX,
             mv: 0,
-            last: 1u64 << (m - 1),
             score: m,
         }
     }
 
-    /// Column j+1 from column j, given the match mask of text symbol j+1.
+    /// The bit of row m, the last row, for m >= 1.
     #[inline(always)]
-    fn advance(&mut self, eq: u64) {
+    fn last_row(m: usize) -> u64 {
+        1u64 << (m - 1)
+    }
+
+    /// Column j+1 from column j, given the match mask of text symbol j+1 and
+    /// [`last_row`](Self::last_row).
+    #[inline(always)]
+    fn advance(&mut self, eq: u64, last: u64) {
         let (pv, mv) = (self.pv, self.mv);
         let xv = eq | mv;
         let xh = ((eq & pv).wrapping_add(pv) ^ pv) | eq;
         let ph = mv | !(xh | pv);
         let mh = pv & xh;
         // The horizontal delta in the last row moves the score D[m][j].
-        self.score += usize::from(ph & self.last != 0);
-        self.score -= usize::from(mh & self.last != 0);
+        self.score += usize::from(ph & last != 0);
+        self.score -= usize::from(mh & last != 0);
         // Row 0 is D[0][j] = j: its horizontal delta is +1, shifted in at the bottom.
         let ph = (ph << 1) | 1;
         let mh = mh << 1;

@@ -70,6 +70,9 @@ fn masks_of_repeated_and_absent_symbols() {
     assert_eq!(masks.mask(102_399), 0b10000);
     assert_eq!(masks.mask(6), 0);
     assert_eq!(masks.mask(0), 0);
+    assert!(masks.shares_symbol(&[1, 2, 102_399]));
+    assert!(!masks.shares_symbol(&[1, 2, 3]));
+    assert!(!masks.shares_symbol(&[]));
 }
 
 /// Symbols that all share one home slot exercise long probe runs into the overflow area.
@@ -135,6 +138,22 @@ fn min_per_code_keeps_the_first_smallest_and_skips_ineligible() {
     min_per_code(&masks, &windows, 3, &codes, |p| p != 2, &mut dist, &mut pos).unwrap();
     assert_eq!(dist, [1, 3, 0, u32::MAX]);
     assert_eq!(pos, [0, 1, 4, NO_POSITION]);
+}
+
+/// A window sharing a symbol waits for a batch, one sharing none is settled at once: ties must
+/// still keep the first position.
+#[test]
+fn min_per_code_ties_across_the_fast_path() {
+    let query: Vec<u32> = (1..=9).collect();
+    let masks = QueryMasks::from_query(&query).unwrap();
+    let shares = [9, 0, 0, 0, 0, 0, 0, 0, 0];
+    let disjoint = [0; 9];
+    assert_eq!(levenshtein_dp(&query, &shares), 9);
+    let windows: Vec<u32> = shares.iter().chain(&disjoint).copied().collect();
+    let mut dist = [0u32; 1];
+    let mut pos = [0u32; 1];
+    min_per_code(&masks, &windows, 9, &[0, 0], |_| true, &mut dist, &mut pos).unwrap();
+    assert_eq!((dist[0], pos[0]), (9, 0));
 }
 
 #[test]
