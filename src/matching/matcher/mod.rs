@@ -12,6 +12,7 @@
 //! (the audio candidate, or the better-ranked of two of one modality).
 
 mod audio;
+mod candidates;
 mod controls;
 mod data;
 mod phase;
@@ -117,7 +118,7 @@ pub struct Candidate {
     pub audio: Option<RankDistance>,
     /// The code's text rank and its smallest text distance, when text was matched.
     pub text: Option<RankDistance>,
-    /// The weighted rank sum this candidate was ordered by.
+    /// The weighted rank sum this candidate was ordered by (0 for the mismatched baseline).
     pub score: f64,
     /// Phase guidance: the cosine distance at the join (smaller wins).
     pub phase_distance: Option<f32>,

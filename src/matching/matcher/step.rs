@@ -1,6 +1,7 @@
 //! The step itself (DESIGN.md §6, steps 1–6) over reusable scratch.
 
 use super::audio::{cosine_min, levenshtein_min};
+use super::candidates::Source;
 use super::controls::{AudioMetric, Controls};
 use super::data::MatchData;
 use super::phase::{phase_distance, velocity_distance};
@@ -8,7 +9,7 @@ use super::pose::{frequency_order, ranks_from_order};
 use super::rank::{ranks_f32, ranks_u32};
 use super::state::{rng_for, RNG_MISMATCHED};
 use super::text::text_min;
-use super::{Candidate, Modality, RankDistance, StepChoice, StepInput, STEP_CODES};
+use super::{Candidate, Modality, StepChoice, StepInput, STEP_CODES};
 use crate::matching::levenshtein::{QueryMasks, MAX_QUERY_LEN, NO_POSITION};
 use crate::{Error, Result};
 use rand::Rng;
@@ -17,35 +18,27 @@ use rand::Rng;
 /// nothing (a database of another size resizes it once).
 #[derive(Debug, Clone)]
 pub struct Matcher {
-    allowed: Vec<bool>,
+    pub(super) allowed: Vec<bool>,
     /// Per position, under restricting controls: a full step starts there and all its codes are
     /// allowed.
-    segment_ok: Vec<bool>,
-    pose_rank: Vec<u32>,
-    freq_rank: Vec<u32>,
-    freq_order: Vec<u16>,
+    pub(super) segment_ok: Vec<bool>,
+    pub(super) pose_rank: Vec<u32>,
+    pub(super) freq_rank: Vec<u32>,
+    pub(super) freq_order: Vec<u16>,
     /// Address and length of the frequency slice `freq_order` was computed from.
-    freq_source: (usize, usize),
-    audio_dist_u32: Vec<u32>,
-    audio_dist: Vec<f32>,
-    audio_pos: Vec<u32>,
-    audio_rank: Vec<u32>,
-    text_dist: Vec<f32>,
-    text_pos: Vec<u32>,
-    text_rank: Vec<u32>,
-    sentence_dist: Vec<f32>,
-    score: Vec<f64>,
-    order: Vec<u32>,
-    buckets: Vec<u32>,
-    masks: QueryMasks,
-}
-
-/// Which per-code arrays a candidate list is built from.
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Source {
-    Audio,
-    Text,
-    Pose,
+    pub(super) freq_source: (usize, usize),
+    pub(super) audio_dist_u32: Vec<u32>,
+    pub(super) audio_dist: Vec<f32>,
+    pub(super) audio_pos: Vec<u32>,
+    pub(super) audio_rank: Vec<u32>,
+    pub(super) text_dist: Vec<f32>,
+    pub(super) text_pos: Vec<u32>,
+    pub(super) text_rank: Vec<u32>,
+    pub(super) sentence_dist: Vec<f32>,
+    pub(super) score: Vec<f64>,
+    pub(super) order: Vec<u32>,
+    pub(super) buckets: Vec<u32>,
+    pub(super) masks: QueryMasks,
 }
 
 impl Matcher {
@@ -373,108 +366,6 @@ impl Matcher {
             first,
             second,
         })
-    }
-
-    /// The k-th and (k+1)-th candidates of one source (k clamped so that the pair exists when
-    /// two candidates do).
-    fn two(
-        &mut self,
-        source: Source,
-        k: usize,
-        modalities: [Modality; 2],
-        controls: &Controls,
-        audio: bool,
-        text: bool,
-    ) -> (Option<Candidate>, Option<Candidate>) {
-        let n = self.order_codes(source, controls);
-        if n == 0 {
-            return (None, None);
-        }
-        let k = k.min(n.saturating_sub(2));
-        let first = self.candidate(source, k, modalities[0], controls, audio, text);
-        let second = (k + 1 < n)
-            .then(|| self.candidate(source, k + 1, modalities[1], controls, audio, text));
-        (Some(first), second)
-    }
-
-    /// The k-th candidate of one source (k clamped to the last).
-    fn nth(
-        &mut self,
-        source: Source,
-        k: usize,
-        modality: Modality,
-        controls: &Controls,
-        audio: bool,
-        text: bool,
-    ) -> Option<Candidate> {
-        let n = self.order_codes(source, controls);
-        (n > 0).then(|| self.candidate(source, k.min(n - 1), modality, controls, audio, text))
-    }
-
-    /// Fills `order` with the allowed codes that have a position for `source`, by weighted rank
-    /// sum, ties to the lower code id; returns how many.
-    fn order_codes(&mut self, source: Source, controls: &Controls) -> usize {
-        let w = controls.weights;
-        let (pos, rank, weight) = match source {
-            Source::Audio => (&self.audio_pos, Some(&self.audio_rank), w.audio),
-            Source::Text => (&self.text_pos, Some(&self.text_rank), w.text),
-            Source::Pose => (&self.audio_pos, None, 0.0),
-        };
-        let fw = f64::from(controls.frequency_weight);
-        self.order.clear();
-        for code in 0..self.allowed.len() {
-            if !self.allowed[code] || pos[code] == NO_POSITION {
-                continue;
-            }
-            let modality = rank.map_or(0.0, |r| f64::from(weight) * f64::from(r[code]));
-            self.score[code] = f64::from(w.pose) * f64::from(self.pose_rank[code])
-                + fw * f64::from(self.freq_rank[code])
-                + modality;
-            self.order.push(code as u32);
-        }
-        let score = &self.score;
-        self.order.sort_unstable_by(|&a, &b| {
-            score[a as usize]
-                .total_cmp(&score[b as usize])
-                .then(a.cmp(&b))
-        });
-        self.order.len()
-    }
-
-    fn candidate(
-        &self,
-        source: Source,
-        index: usize,
-        modality: Modality,
-        controls: &Controls,
-        audio: bool,
-        text: bool,
-    ) -> Candidate {
-        let code = self.order[index] as usize;
-        let position = match source {
-            Source::Audio | Source::Pose => self.audio_pos[code],
-            Source::Text => self.text_pos[code],
-        };
-        Candidate {
-            modality,
-            code: code as u32,
-            position,
-            order: index as u32,
-            pose_rank: self.pose_rank[code],
-            frequency_rank: self.freq_rank[code],
-            frequency_term: f64::from(self.freq_rank[code]) * f64::from(controls.frequency_weight),
-            audio: audio.then(|| RankDistance {
-                rank: self.audio_rank[code],
-                distance: self.audio_dist[code],
-            }),
-            text: text.then(|| RankDistance {
-                rank: self.text_rank[code],
-                distance: self.text_dist[code],
-            }),
-            score: self.score[code],
-            phase_distance: None,
-            velocity_distance: None,
-        }
     }
 }
 
