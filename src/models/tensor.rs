@@ -29,11 +29,17 @@ impl Tensor {
 
     fn new(shape: Vec<usize>, data: Data) -> Result<Tensor> {
         let t = Tensor { shape, data };
-        let want: usize = t.shape.iter().product();
-        if t.len() != want {
+        // Shapes come from cards too: a product past usize is refused, not wrapped (or a panic).
+        let want = if t.shape.contains(&0) {
+            Some(0)
+        } else {
+            t.shape.iter().try_fold(1usize, |n, &d| n.checked_mul(d))
+        };
+        if want != Some(t.len()) {
             return Err(Error::invalid(format!(
-                "tensor of shape {:?} needs {want} values, got {}",
+                "tensor of shape {:?} needs {} values, got {}",
                 t.shape,
+                want.map_or_else(|| "more than usize::MAX".to_string(), |n| n.to_string()),
                 t.len()
             )));
         }
@@ -72,5 +78,18 @@ impl Tensor {
             Data::I64(v) => Ok(v),
             Data::F32(_) => Err(Error::mismatch(name, "expected int64 data, got float32")),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_shape_whose_product_overflows_is_refused() {
+        let err = Tensor::f32(vec![1 << 40, 1 << 40, 1], Vec::new()).unwrap_err();
+        assert_eq!(err.kind(), crate::ErrorKind::InvalidInput);
+        assert!(Tensor::f32(vec![1 << 40, 1 << 40, 0], Vec::new()).is_ok());
+        assert!(Tensor::i64(vec![2, 3], vec![0; 5]).is_err());
     }
 }
