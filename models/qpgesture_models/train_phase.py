@@ -16,8 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from . import tensors as tz
-from .training import (Timer, add_common_args, restore, save_checkpoint, seed_everything,
-                       start_run, write_json)
+from .training import Timer, add_common_args, end_epoch, restore, seed_everything, start_run
 
 
 def register(sub) -> None:
@@ -116,12 +115,8 @@ def train(tensors_path, out, config="small", epochs=None, seed=1, resume=False, 
                  "torch_rng": torch.get_rng_state(), "history": history,
                  "tensors": t.describe(), "tensors_path": str(Path(tensors_path).resolve()),
                  "split": sp.to_dict(t), "fps": t.fps}
-        save_checkpoint(ckpt_path, state)
-        write_json(out / "metrics.json", {"config": cfg.to_dict(), "seed": seed,
-                                           "split": sp.to_dict(t), "metrics": summary(history),
-                                           "history": history})
-        if timer.over() and epoch + 1 < cfg.epochs:
-            print(f"time limit reached after epoch {epoch + 1}", file=sys.stderr)
+        if end_epoch(ckpt_path, state, out, cfg, seed, sp.to_dict(t), summary(history), history,
+                     timer, epoch):
             stopped_early = True
             break
     if state is None:

@@ -18,8 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from . import tensors as tz
-from .training import (Timer, add_common_args, restore, save_checkpoint, seed_everything,
-                       start_run, write_json)
+from .training import Timer, add_common_args, end_epoch, restore, seed_everything, start_run
 
 VAL_CHUNK = 3600  # frames per validation decode (a multiple of 8)
 
@@ -130,13 +129,8 @@ def train(tensors_path, out, config="small", epochs=None, seed=1, resume=False, 
                  "tensors": t.describe(), "tensors_path": str(Path(tensors_path).resolve()),
                  "split": sp.to_dict(t), "mean": t.mean, "std": t.std, "fps": t.fps,
                  "baseline": baseline, "context_codes": model.context_codes()}
-        save_checkpoint(ckpt_path, state)
-        metrics = summary(history, baseline, cfg)
-        write_json(out / "metrics.json", {"config": cfg.to_dict(), "seed": seed,
-                                           "split": sp.to_dict(t), "metrics": metrics,
-                                           "history": history})
-        if timer.over() and epoch + 1 < cfg.epochs:
-            print(f"time limit reached after epoch {epoch + 1}", file=sys.stderr)
+        if end_epoch(ckpt_path, state, out, cfg, seed, sp.to_dict(t),
+                     summary(history, baseline, cfg), history, timer, epoch):
             stopped_early = True
             break
     if state is None:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 import random
+import sys
 import time
 from pathlib import Path
 
@@ -92,6 +93,19 @@ def restore(state: dict | None, model, opt) -> tuple[list[dict], int]:
     opt.load_state_dict(state["optimizer"])
     torch.set_rng_state(state["torch_rng"])
     return state["history"], state["epoch"]
+
+
+def end_epoch(ckpt_path: Path, state: dict, out: Path, cfg, seed: int, split: dict, metrics: dict,
+              history: list[dict], timer: "Timer", epoch: int) -> bool:
+    """Writes the checkpoint and OUT/metrics.json after `epoch` (0-based); True when the time
+    limit stops training there (before the last epoch)."""
+    save_checkpoint(ckpt_path, state)
+    write_json(out / "metrics.json", {"config": cfg.to_dict(), "seed": seed, "split": split,
+                                       "metrics": metrics, "history": history})
+    if timer.over() and epoch + 1 < cfg.epochs:
+        print(f"time limit reached after epoch {epoch + 1}", file=sys.stderr)
+        return True
+    return False
 
 
 class Timer:
