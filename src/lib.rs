@@ -5,6 +5,7 @@
 
 pub mod cli;
 pub mod corpus;
+pub mod database;
 pub mod error;
 pub mod matching;
 pub mod models;

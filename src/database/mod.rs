@@ -1,0 +1,17 @@
+//! The motion database (DESIGN.md §5): one versioned, checksummed, little-endian file, memory-
+//! mapped when loaded, that hands the matcher its borrowed structure-of-arrays view
+//! ([`MatchParts`](crate::matching::matcher::MatchParts)).
+//!
+//! - [`format`]: the byte layout, the checksum and the in-place casts.
+//! - [`header`]: the JSON header (skeleton, fps, settings, model hashes, takes, counts).
+//! - [`write`]: [`Contents`] (the owned arrays) and [`write()`].
+//! - [`load`]: [`Database`], the opened file.
+
+pub mod format;
+pub mod header;
+pub mod load;
+pub mod write;
+
+pub use header::{ClipEntry, Counts, Header, ModelHash, Settings, TakeEntry};
+pub use load::Database;
+pub use write::{write, Contents};
