@@ -39,20 +39,19 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for mod in COMMAND_MODULES:
-        try:
-            m = importlib.import_module(f"qpgesture_models.{mod}")
-        except ModuleNotFoundError as e:
-            if e.name == f"qpgesture_models.{mod}":
-                continue  # not written yet
-            raise
-        m.register(sub)
+        importlib.import_module(f"qpgesture_models.{mod}").register(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    rc = args.func(args)
+    try:
+        rc = args.func(args)
+    except (OSError, ValueError) as e:
+        # Bad input (a missing or malformed file, an unknown configuration): one line, exit 2.
+        print(f"qpgesture-models {args.command}: error: {e}", file=sys.stderr)
+        return 2
     return int(rc or 0)
 
 

@@ -208,6 +208,14 @@ Frame Time: 0.0333333
     }
 
     #[test]
+    fn frame_times_without_a_finite_rate_are_refused() {
+        for bad in ["0", "-0.1", "1e-320"] {
+            let text = SAMPLE.replace("Frame Time: 0.0333333", &format!("Frame Time: {bad}"));
+            assert!(parse_err(&text).1.contains("bad frame time"), "{bad}");
+        }
+    }
+
+    #[test]
     fn malformed_hierarchies_give_line_numbers() {
         let (line, message) = parse_err(&SAMPLE.replace(
             "Yrotation Xrotation Zrotation",

@@ -287,7 +287,7 @@ fn parse_motion_header(lines: &mut Lines<'_>, path: &Path) -> Result<(usize, f64
         .map_err(|_| Error::parse(path, n_line, format!("bad frame count `{frames_text}`")))?;
     let (t_line, time_text) = header_value(lines, path, "Frame Time")?;
     let frame_time = parse_number(time_text)
-        .filter(|t| *t > 0.0)
+        .filter(|t| *t > 0.0 && (1.0 / t).is_finite())
         .ok_or_else(|| Error::parse(path, t_line, format!("bad frame time `{time_text}`")))?;
     Ok((declared, fps_from_frame_time(frame_time), n_line))
 }
