@@ -1,6 +1,7 @@
 //! The command line: a thin adapter that parses flags and calls the core.
 
 mod corpus;
+mod db;
 mod models;
 mod synth;
 
@@ -30,6 +31,10 @@ pub enum Command {
     SynthCorpus(synth::SynthArgs),
     /// Check exported ONNX models against their cards.
     Models(models::ModelsArgs),
+    /// Build a motion database from a corpus folder and a model set.
+    BuildDb(db::BuildDbArgs),
+    /// Inspect motion databases.
+    Db(db::DbArgs),
 }
 
 pub fn init_tracing(verbose: u8) {
@@ -53,6 +58,8 @@ pub fn run(cli: Cli) -> crate::Result<ExitCode> {
         Command::Corpus(args) => corpus::run(args),
         Command::SynthCorpus(args) => synth::run(args),
         Command::Models(args) => models::run(args),
+        Command::BuildDb(args) => db::run_build(args),
+        Command::Db(args) => db::run_db(args),
     }
 }
 

@@ -39,6 +39,15 @@ pub enum DType {
 }
 
 impl DType {
+    pub fn name(self) -> &'static str {
+        match self {
+            DType::U8 => "u8",
+            DType::U16 => "u16",
+            DType::U32 => "u32",
+            DType::F32 => "f32",
+        }
+    }
+
     pub fn size(self) -> usize {
         match self {
             DType::U8 => 1,

@@ -6,12 +6,16 @@
 //! - [`header`]: the JSON header (skeleton, fps, settings, model hashes, takes, counts).
 //! - [`write`]: [`Contents`] (the owned arrays) and [`write()`].
 //! - [`load`]: [`Database`], the opened file.
+//! - [`build`]: the pipeline from a corpus folder and a model set to [`Contents`].
 
+pub mod build;
 pub mod format;
 pub mod header;
+pub mod info;
 pub mod load;
 pub mod write;
 
+pub use build::{build, BuildOptions, BuildSummary};
 pub use header::{ClipEntry, Counts, Header, ModelHash, Settings, TakeEntry};
 pub use load::Database;
 pub use write::{write, Contents};

@@ -1,0 +1,97 @@
+//! `qpgesture build-db` and `qpgesture db info`: thin adapters over [`crate::database`].
+
+use crate::database::{self, BuildOptions, BuildSummary, Database, Settings};
+use crate::models::{default_dir, ModelSet, SessionConfig};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Debug, clap::Args)]
+pub struct BuildDbArgs {
+    /// The corpus folder (NAME.bvh + NAME.wav + optional transcript per take).
+    #[arg(long)]
+    pub corpus: PathBuf,
+    /// The models directory [default: models/default, or QPGESTURE_MODELS].
+    #[arg(long)]
+    pub models: Option<PathBuf>,
+    /// The database file to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Add the left/right mirror image of every take.
+    #[arg(long)]
+    pub mirror: bool,
+    /// Threads inside each model session.
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct DbArgs {
+    #[command(subcommand)]
+    pub command: DbCommand,
+}
+
+#[derive(Debug, clap::Subcommand)]
+pub enum DbCommand {
+    /// Print a database's takes, clips, duration, code usage, settings, model hashes and sizes.
+    Info {
+        /// The database file.
+        file: PathBuf,
+    },
+}
+
+pub fn run_build(args: BuildDbArgs) -> crate::Result<ExitCode> {
+    let dir = args.models.unwrap_or_else(default_dir);
+    let config = SessionConfig {
+        intra_threads: args.threads.max(1),
+        ..SessionConfig::default()
+    };
+    let models = ModelSet::load(&dir, &config)?;
+    let options = BuildOptions {
+        settings: Settings {
+            mirror: args.mirror,
+            ..Settings::default()
+        },
+    };
+    let bar = ProgressBar::new(0);
+    if let Ok(style) =
+        ProgressStyle::with_template("building {bar:30} {pos}/{len} takes {msg} {elapsed}")
+    {
+        bar.set_style(style);
+    }
+    let start = Instant::now();
+    let contents = database::build(&args.corpus, &models, &options, &bar)?;
+    bar.set_message("writing");
+    database::write(&contents, &args.out)?;
+    bar.finish_and_clear();
+    let seconds = start.elapsed().as_secs_f64();
+    let s = BuildSummary::of(&contents);
+    let bytes = std::fs::metadata(&args.out)
+        .map(|m| m.len())
+        .unwrap_or_default();
+    println!(
+        "wrote {}: {} takes, {} clips, {} positions ({:.1} s of motion), {} sentences, {} codes used; {:.2} MB; built in {:.1} s ({:.2} s of corpus per second)",
+        args.out.display(),
+        s.takes,
+        s.clips,
+        s.positions,
+        s.seconds,
+        s.sentences,
+        s.codes_used,
+        bytes as f64 / 1e6,
+        seconds,
+        s.seconds / seconds.max(1e-9)
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn run_db(args: DbArgs) -> crate::Result<ExitCode> {
+    match args.command {
+        DbCommand::Info { file } => {
+            let db = Database::open(&file)?;
+            print!("{}", database::info::describe(&db));
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}

@@ -1,0 +1,363 @@
+//! `build-db`: a corpus folder and a model set to database [`Contents`] (DESIGN.md §5).
+//!
+//! - Takes are read one at a time (their mirror image added when asked), resampled to 60 fps.
+//! - Frames are standardised with the VQ-VAE's own mean and std (its card's), the space its
+//!   codes and the signatures live in.
+//! - Clips: the take split where word gaps exceed 0.5 s ([`clip_ranges`], the export's rule),
+//!   each cut to a multiple of 8 frames (the tail dropped; a clip under 8 frames is dropped).
+//!   A mirrored take keeps its original's words, audio and clips.
+//! - Per frame the phase manifold of the 240-frame window of raw rotational velocity centred on
+//!   it, edges replicated at the take's ends ([`sampling::phase_window`]).
+//! - Per code position: the code (the encoder over the clip's frames), the audio window
+//!   ([`sampling::token_at`]: clamped near the take's edges), the text context (identical
+//!   sentences stored once), `has_step`, its first frame, the velocity of its first and last
+//!   frame (all 135 numbers).
+//! - Per code: signature, pose order, frequency, joint heights ([`codes`]).
+//!
+//! The database's frames are the clips' (cut) frames concatenated, so position `p`'s first frame
+//! is `8·p`.
+
+mod codes;
+mod mean;
+mod sampling;
+mod take;
+
+use super::header::{ClipEntry, Counts, Header, ModelHash, Settings, TakeEntry, FORMAT_NAME};
+use super::write::Contents;
+use crate::corpus::discover;
+use crate::corpus::export::clip_ranges;
+use crate::matching::matcher::{pose_order_table, CODE_FRAMES, NO_SENTENCE, STEP_CODES};
+use crate::models::{ModelCard, ModelSet, Velocity};
+use crate::motion::{bvh, JointMap, Motion, Standardizer, CANONICAL_JOINTS, FRAME_DIM};
+use crate::{Error, Result};
+use indicatif::ProgressBar;
+use std::collections::HashMap;
+use std::path::Path;
+
+/// Phase windows per encoder call.
+const PHASE_BATCH: usize = 64;
+/// Sentences per text-encoder call.
+const TEXT_BATCH: usize = 32;
+
+#[derive(Debug, Clone, Default)]
+pub struct BuildOptions {
+    /// Sampling settings; `settings.mirror` adds every take's mirror image.
+    pub settings: Settings,
+}
+
+/// What a build produced, for the command line.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct BuildSummary {
+    pub takes: usize,
+    pub clips: usize,
+    pub positions: usize,
+    pub sentences: usize,
+    /// Seconds of motion covered by positions (mirrored copies included).
+    pub seconds: f64,
+    /// Codes that occur at least once.
+    pub codes_used: usize,
+}
+
+impl BuildSummary {
+    pub fn of(c: &Contents) -> BuildSummary {
+        let h = &c.header;
+        BuildSummary {
+            takes: h.takes.len(),
+            clips: h.counts.clips,
+            positions: h.counts.positions,
+            sentences: h.counts.sentences,
+            seconds: h.counts.frames as f64 / h.fps,
+            codes_used: c.frequency.iter().filter(|&&f| f > 0.0).count(),
+        }
+    }
+}
+
+/// The arrays being filled, position by position.
+#[derive(Default)]
+struct Builder {
+    codes: Vec<u32>,
+    clips: Vec<u32>,
+    has_step: Vec<u8>,
+    audio_windows: Vec<u32>,
+    sentences: Vec<u32>,
+    sentence_index: HashMap<String, u32>,
+    sentence_text: Vec<String>,
+    first_frames: Vec<u32>,
+    phase: Vec<f32>,
+    velocity_first: Vec<f32>,
+    velocity_last: Vec<f32>,
+    clip_count: usize,
+}
+
+fn to_u32(n: usize, what: &str) -> Result<u32> {
+    u32::try_from(n).map_err(|_| Error::invalid(format!("database too large: {n} {what}")))
+}
+
+/// Builds the database of the corpus in `dir` with `models`, ticking `progress` once per take.
+pub fn build(
+    dir: &Path,
+    models: &ModelSet,
+    options: &BuildOptions,
+    progress: &ProgressBar,
+) -> Result<Contents> {
+    let settings = &options.settings;
+    let discovery = discover(dir)?;
+    if let Some(p) = discovery.problems.iter().find(|p| p.is_error()) {
+        return Err(Error::invalid(format!(
+            "{}: {} (run `qpgesture corpus check {}`)",
+            dir.display(),
+            p.message,
+            dir.display()
+        )));
+    }
+    if discovery.takes.is_empty() {
+        return Err(Error::invalid(format!(
+            "no takes (NAME.bvh + NAME.wav) in {}",
+            dir.display()
+        )));
+    }
+    let vq = models.vqvae_encoder.params();
+    if vq.downsample != CODE_FRAMES {
+        return Err(Error::mismatch(
+            "vqvae_encoder",
+            format!(
+                "downsample {}, the database needs {CODE_FRAMES}",
+                vq.downsample
+            ),
+        ));
+    }
+    let standardizer = Standardizer {
+        mean: vq.mean.clone(),
+        std: vq.std.clone(),
+    };
+    progress.set_length(discovery.takes.len() as u64);
+
+    let mut b = Builder::default();
+    let mut takes = Vec::new();
+    let mut skeleton = None;
+    let mut mean = mean::MeanPose::default();
+    for files in &discovery.takes {
+        progress.set_message(files.name.clone());
+        let take = take::read(files, &models.audio, settings.mirror)?;
+        for v in &take.variants {
+            match &skeleton {
+                None => skeleton = Some(v.motion.skeleton.clone()),
+                Some(s) if take::same_skeleton(s, &v.motion.skeleton) => {}
+                Some(_) => {
+                    return Err(Error::mismatch(
+                        format!("take {}", take.name),
+                        "its skeleton differs from the first take's (one database, one skeleton)",
+                    ))
+                }
+            }
+            mean.add(&v.motion.frames);
+            let clips = add_variant(&mut b, models, settings, &standardizer, &take, v)?;
+            takes.push(TakeEntry {
+                name: take.name.clone(),
+                mirrored: v.mirrored,
+                frames: v.features.len(),
+                duration: v.features.len() as f64 / 60.0,
+                clips,
+            });
+        }
+        progress.inc(1);
+    }
+    progress.set_message("codes");
+    let skeleton = skeleton.ok_or_else(|| Error::invalid("no motion in the corpus"))?;
+    let base = mean
+        .finish()
+        .ok_or_else(|| Error::invalid("no motion frames in the corpus"))?;
+    if b.codes.is_empty() {
+        return Err(Error::invalid(format!(
+            "{}: no clip of at least {CODE_FRAMES} frames",
+            dir.display()
+        )));
+    }
+    finish(b, models, settings, &standardizer, skeleton, base, takes)
+}
+
+/// Adds one variant's clips; returns them for the take list.
+fn add_variant(
+    b: &mut Builder,
+    models: &ModelSet,
+    settings: &Settings,
+    standardizer: &Standardizer,
+    take: &take::Take,
+    v: &take::Variant,
+) -> Result<Vec<ClipEntry>> {
+    let n = v.features.len();
+    let audio = models.audio.params();
+    let radius = settings.text_radius_codes as f64 * sampling::CODE_SECONDS;
+    let mut entries = Vec::new();
+    for (a, end) in clip_ranges(&take.words, n, 60.0) {
+        let len = (end - a) / CODE_FRAMES * CODE_FRAMES;
+        if len == 0 {
+            continue;
+        }
+        let mut frames = v.features[a..a + len].to_vec();
+        standardizer.apply_all(&mut frames)?;
+        let codes = models.vqvae_encoder.encode(&frames)?;
+        let clip = to_u32(b.clip_count, "clips")?;
+        entries.push(ClipEntry {
+            first_frame: a,
+            end_frame: a + len,
+            first_position: b.codes.len(),
+            positions: codes.len(),
+        });
+        b.clip_count += 1;
+        for (i, &code) in codes.iter().enumerate() {
+            let f = a + CODE_FRAMES * i;
+            b.first_frames
+                .push(to_u32(b.phase.len() / 16 + CODE_FRAMES * i, "frames")?);
+            b.codes.push(code);
+            b.clips.push(clip);
+            b.has_step.push(u8::from(i + STEP_CODES <= codes.len()));
+            b.velocity_first.extend_from_slice(&v.velocity[f]);
+            b.velocity_last
+                .extend_from_slice(&v.velocity[f + CODE_FRAMES - 1]);
+            let centre = sampling::code_centre(f);
+            for t in sampling::window_times(
+                centre,
+                settings.audio_codes_before,
+                settings.audio_codes_after,
+                settings.audio_stride_codes,
+            ) {
+                b.audio_windows
+                    .push(take.symbols[sampling::token_at(t, audio, take.symbols.len())]);
+            }
+            let sentence = match sampling::context(&take.words, centre, radius) {
+                None => NO_SENTENCE,
+                Some(text) => {
+                    let next = to_u32(b.sentence_text.len(), "sentences")?;
+                    *b.sentence_index.entry(text.clone()).or_insert_with(|| {
+                        b.sentence_text.push(text);
+                        next
+                    })
+                }
+            };
+            b.sentences.push(sentence);
+        }
+        add_phase(b, models, &v.velocity, a, a + len)?;
+    }
+    Ok(entries)
+}
+
+/// The phase manifold of frames `[a, end)` of a take with velocity `velocity`.
+fn add_phase(
+    b: &mut Builder,
+    models: &ModelSet,
+    velocity: &[Velocity],
+    a: usize,
+    end: usize,
+) -> Result<()> {
+    let frames: Vec<usize> = (a..end).collect();
+    for batch in frames.chunks(PHASE_BATCH) {
+        let windows: Vec<Vec<Velocity>> = batch
+            .iter()
+            .map(|&f| {
+                sampling::phase_window(f, velocity.len())
+                    .map(|i| velocity[i])
+                    .collect()
+            })
+            .collect();
+        let refs: Vec<&[Velocity]> = windows.iter().map(Vec::as_slice).collect();
+        for m in models.phase.manifold(&refs)? {
+            b.phase.extend_from_slice(&m);
+        }
+    }
+    Ok(())
+}
+
+/// Embeds the sentences, computes the per-code tables and assembles the header.
+fn finish(
+    b: Builder,
+    models: &ModelSet,
+    settings: &Settings,
+    standardizer: &Standardizer,
+    skeleton: crate::motion::Skeleton,
+    base: crate::motion::Pose,
+    takes: Vec<TakeEntry>,
+) -> Result<Contents> {
+    let text_dim = models.text.dim();
+    let mut sentence_embeddings = Vec::with_capacity(b.sentence_text.len() * text_dim);
+    for batch in b.sentence_text.chunks(TEXT_BATCH) {
+        let refs: Vec<&str> = batch.iter().map(String::as_str).collect();
+        for e in models.text.embed(&refs)? {
+            let norm = e.iter().map(|x| f64::from(*x).powi(2)).sum::<f64>().sqrt();
+            let k = if norm > 0.0 { 1.0 / norm } else { 0.0 };
+            sentence_embeddings.extend(e.iter().map(|x| (f64::from(*x) * k) as f32));
+        }
+    }
+    let codebook = models.vqvae_decoder.params().codebook_size as usize;
+    let signatures = codes::signatures(&models.vqvae_decoder, codebook, settings.signature_run)?;
+    let pose_order = pose_order_table(&signatures, FRAME_DIM)?;
+    let frequency = codes::frequency(&b.codes, codebook);
+    let map = JointMap::resolve(&skeleton);
+    let joint_heights = codes::joint_heights(&signatures, standardizer, &skeleton, &map, &base)?;
+    let skeleton_bvh = bvh::to_string(&Motion {
+        skeleton,
+        fps: 60.0,
+        frames: vec![base],
+    });
+    let counts = Counts {
+        positions: b.codes.len(),
+        frames: b.phase.len() / 16,
+        clips: b.clip_count,
+        codebook_size: codebook,
+        sentences: b.sentence_text.len(),
+        window: settings.window(),
+        text_dim,
+        velocity_dim: FRAME_DIM,
+        signature_dim: FRAME_DIM,
+        audio_feature_dim: 0,
+        joints: CANONICAL_JOINTS.len(),
+    };
+    let header = Header {
+        format: FORMAT_NAME.into(),
+        fps: 60.0,
+        skeleton_bvh,
+        mean: standardizer.mean.clone(),
+        std: standardizer.std.clone(),
+        settings: settings.clone(),
+        models: model_hashes(models),
+        takes,
+        counts,
+        joints: CANONICAL_JOINTS.iter().map(|s| s.to_string()).collect(),
+        sections: Vec::new(),
+    };
+    Ok(Contents {
+        header,
+        codes: b.codes,
+        clips: b.clips,
+        has_step: b.has_step,
+        audio_windows: b.audio_windows,
+        audio_features: None,
+        sentences: b.sentences,
+        sentence_embeddings,
+        first_frames: b.first_frames,
+        phase: b.phase,
+        velocity_first: Some(b.velocity_first),
+        velocity_last: Some(b.velocity_last),
+        signatures,
+        pose_order,
+        frequency,
+        joint_heights,
+    })
+}
+
+/// The cards' hashes of every model the build used.
+pub fn model_hashes(models: &ModelSet) -> Vec<ModelHash> {
+    let hash = |card: &ModelCard| ModelHash {
+        role: card.role().as_str().to_string(),
+        name: card.card.name.clone(),
+        version: card.card.version.clone(),
+        sha256: card.card.sha256.to_ascii_lowercase(),
+    };
+    vec![
+        hash(models.audio.model().card()),
+        hash(models.text.model().card()),
+        hash(models.vqvae_encoder.model().card()),
+        hash(models.vqvae_decoder.model().card()),
+        hash(models.phase.model().card()),
+    ]
+}

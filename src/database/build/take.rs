@@ -1,0 +1,84 @@
+//! One take read for the database: 60 fps features and velocity (and the mirrored copy's), the
+//! audio tokens folded into symbols, the words.
+
+use crate::corpus::{read_wav, read_words, TakeFiles, Word};
+use crate::models::AudioQuantizer;
+use crate::motion::{bvh, features, mirror, resample, rotational_velocity, Frame, JointMap};
+use crate::motion::{Motion, Skeleton};
+use crate::{Error, Result};
+
+/// One variant of a take: the original or its mirror image.
+pub struct Variant {
+    pub mirrored: bool,
+    pub motion: Motion,
+    /// Unstandardised features.
+    pub features: Vec<Frame>,
+    /// Raw rotational velocity.
+    pub velocity: Vec<Frame>,
+}
+
+pub struct Take {
+    pub name: String,
+    pub variants: Vec<Variant>,
+    /// One folded symbol per audio token (shared by both variants).
+    pub symbols: Vec<u32>,
+    pub words: Vec<Word>,
+}
+
+pub fn read(files: &TakeFiles, audio: &AudioQuantizer, with_mirror: bool) -> Result<Take> {
+    let (motion, _) = bvh::read(&files.bvh)?;
+    let at60 = resample(&motion, 60.0);
+    let mut variants = vec![variant(at60, false)?];
+    if with_mirror {
+        let m = mirror(&variants[0].motion);
+        variants.push(variant(m, true)?);
+    }
+    let (samples, _) = read_wav(&files.wav)?;
+    let tokens = audio.quantize(&samples)?;
+    if tokens.is_empty() {
+        return Err(Error::invalid(format!(
+            "take {}: audio shorter than one token window",
+            files.name
+        )));
+    }
+    let symbols = tokens
+        .iter()
+        .map(|t| {
+            let s = audio.symbol(t)?;
+            u32::try_from(s)
+                .map_err(|_| Error::mismatch("audio_quantizer", "folded symbols exceed u32"))
+        })
+        .collect::<Result<Vec<u32>>>()?;
+    let words = match &files.words {
+        Some(path) => read_words(path)?,
+        None => Vec::new(),
+    };
+    Ok(Take {
+        name: files.name.clone(),
+        variants,
+        symbols,
+        words,
+    })
+}
+
+fn variant(motion: Motion, mirrored: bool) -> Result<Variant> {
+    let map = JointMap::resolve(&motion.skeleton);
+    map.check(&motion.skeleton)?;
+    let features = features(&motion, &map)?;
+    let velocity = rotational_velocity(&features, 60.0);
+    Ok(Variant {
+        mirrored,
+        motion,
+        features,
+        velocity,
+    })
+}
+
+/// Same joints (names and parents) in the same order.
+pub fn same_skeleton(a: &Skeleton, b: &Skeleton) -> bool {
+    a.joints.len() == b.joints.len()
+        && a.joints
+            .iter()
+            .zip(&b.joints)
+            .all(|(x, y)| x.name == y.name && x.parent == y.parent)
+}

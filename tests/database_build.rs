@@ -1,0 +1,180 @@
+//! `build-db` on a small synthetic corpus with the default models: the pipeline's rules
+//! (DESIGN.md §5) checked on what the database file holds. Skipped when the default text encoder
+//! (made by `scripts/setup.sh`) is absent.
+
+use indicatif::ProgressBar;
+use qpgesture::corpus::synth::{self, SynthOptions};
+use qpgesture::database::{build, info, write, BuildOptions, Database, Settings};
+use qpgesture::matching::matcher::NO_SENTENCE;
+use qpgesture::models::set::card_path;
+use qpgesture::models::{default_dir, ModelSet, Role, SessionConfig};
+use qpgesture::ErrorKind;
+use std::path::{Path, PathBuf};
+
+fn models() -> Option<ModelSet> {
+    let path = card_path(&default_dir(), Role::TextEncoder);
+    if !path.is_file() {
+        eprintln!(
+            "skipped: {} is absent (scripts/setup.sh exports the text encoder)",
+            path.display()
+        );
+        return None;
+    }
+    Some(ModelSet::load(default_dir(), &SessionConfig::default()).expect("default models"))
+}
+
+fn corpus(dir: &Path) -> PathBuf {
+    let out = dir.join("corpus");
+    let o = SynthOptions {
+        out: out.clone(),
+        minutes: 0.5,
+        seed: 3,
+        takes: Some(2),
+        take_seconds: None,
+        jobs: 1,
+    };
+    synth::generate(&o, &ProgressBar::hidden())
+        .unwrap_or_else(|e| panic!("synth-corpus failed (is espeak-ng installed?): {e}"));
+    out
+}
+
+#[test]
+fn a_synthetic_corpus_builds_into_a_consistent_database() {
+    let Some(models) = models() else { return };
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = corpus(tmp.path());
+    let options = BuildOptions {
+        settings: Settings {
+            mirror: true,
+            ..Settings::default()
+        },
+    };
+    let contents = build(&dir, &models, &options, &ProgressBar::hidden()).expect("build");
+    let path = tmp.path().join("synth.qpdb");
+    write(&contents, &path).expect("write");
+    let db = Database::open(&path).expect("open");
+    db.check_models(&models).expect("same models");
+    let h = db.header();
+    let p = db.parts();
+
+    // Takes: two originals, then their mirror images, with the same clips.
+    assert_eq!(h.takes.len(), 4);
+    assert_eq!(h.takes.iter().filter(|t| t.mirrored).count(), 2);
+    for t in &h.takes {
+        let twin = h
+            .takes
+            .iter()
+            .find(|u| u.name == t.name && u.mirrored != t.mirrored)
+            .expect("mirror twin");
+        let ranges = |t: &qpgesture::database::TakeEntry| -> Vec<(usize, usize)> {
+            t.clips
+                .iter()
+                .map(|c| (c.first_frame, c.end_frame))
+                .collect()
+        };
+        assert_eq!(ranges(t), ranges(twin));
+        for c in &t.clips {
+            assert_eq!(c.end_frame - c.first_frame, 8 * c.positions);
+            assert!(c.end_frame <= t.frames);
+        }
+    }
+    // Several clips per take (the synthetic speaker pauses between sentences).
+    assert!(h.counts.clips > h.takes.len(), "{} clips", h.counts.clips);
+    let n = h.counts.positions;
+    assert_eq!(p.codes.len(), n);
+    assert_eq!(p.phase.len(), 16 * 8 * n);
+    assert_eq!(p.first_frames[n - 1] as usize, 8 * (n - 1));
+    // has_step: exactly the positions with 3 more of their clip after them.
+    for i in 0..n {
+        let full = i + 4 <= n && p.clips[i..i + 4].iter().all(|&k| k == p.clips[i]);
+        assert_eq!(p.has_step[i] != 0, full, "position {i}");
+    }
+
+    // Audio: the window's middle symbol is the token at the code centre; the first position's
+    // window reaches before the audio and clamps to token 0.
+    let first_take = dir.join(format!("{}.wav", h.takes[0].name));
+    let (samples, _) = qpgesture::corpus::read_wav(&first_take).expect("wav");
+    let tokens = models.audio.quantize(&samples).expect("tokens");
+    let sym = |t: usize| models.audio.symbol(&tokens[t]).expect("symbol") as u32;
+    let ap = models.audio.params();
+    let w = h.counts.window;
+    assert_eq!(w, 9);
+    let clip0 = &h.takes[0].clips[0];
+    let centre = (clip0.first_frame as f64 + 4.0) / 60.0;
+    let token = ((centre * 16000.0 - ap.receptive_field as f64 / 2.0) / ap.hop as f64).round();
+    assert_eq!(p.audio_windows[4], sym(token.max(0.0) as usize));
+    if clip0.first_frame == 0 {
+        assert_eq!(p.audio_windows[0], sym(0));
+    }
+
+    // Text: deduplicated, normalised, and most positions of speech have a context.
+    let s = h.counts.sentences;
+    assert!(s > 0 && s < n);
+    let with_text = p.sentences.iter().filter(|&&x| x != NO_SENTENCE).count();
+    assert!(with_text > n / 2, "{with_text} of {n} positions have words");
+    for row in p.sentence_embeddings.chunks_exact(h.counts.text_dim) {
+        let norm: f32 = row.iter().map(|x| x * x).sum::<f32>().sqrt();
+        assert!((norm - 1.0).abs() < 1e-4);
+    }
+    // Mirror images share their original's words, so every sentence is used at least twice.
+    let mut uses = vec![0usize; s];
+    for &x in p.sentences.iter().filter(|&&x| x != NO_SENTENCE) {
+        uses[x as usize] += 1;
+    }
+    assert!(uses.iter().all(|&u| u >= 2));
+
+    // Per frame and per code.
+    assert!(p.phase.iter().all(|x| x.is_finite()));
+    assert!(p.phase.iter().any(|&x| x != 0.0));
+    let total: f32 = p.frequency.iter().sum();
+    assert!((total - 1.0).abs() < 1e-4);
+    for &c in p.codes {
+        assert!(p.frequency[c as usize] > 0.0);
+    }
+    let vel = p.velocity_first.expect("velocity");
+    assert_eq!(vel.len(), 135 * n);
+    // Joint heights: the head above the first spine joint in every used code's pose.
+    let (spine, head) = (0, 6);
+    for (c, _) in p.frequency.iter().enumerate().filter(|(_, &f)| f > 0.0) {
+        let row = &p.joint_heights[c * 15..(c + 1) * 15];
+        assert!(row[head] > row[spine], "code {c}: {row:?}");
+    }
+    let (skeleton, _) = db.skeleton().expect("skeleton");
+    assert!(skeleton.joints.len() >= 15);
+
+    let text = info::describe(&db);
+    assert!(text.contains("2 original, 2 mirrored"), "{text}");
+    assert!(text.contains(&h.models[0].sha256), "{text}");
+
+    // Deterministic: the same corpus and models give the same bytes.
+    let again = build(&dir, &models, &options, &ProgressBar::hidden()).expect("build");
+    let path2 = tmp.path().join("again.qpdb");
+    write(&again, &path2).expect("write");
+    assert!(std::fs::read(&path).expect("read") == std::fs::read(&path2).expect("read"));
+
+    // Built with one model set, refused with another, naming the model.
+    let mut other = contents;
+    other.header.models[2].sha256 = "0".repeat(64);
+    let path3 = tmp.path().join("other.qpdb");
+    write(&other, &path3).expect("write");
+    let e = Database::open(&path3)
+        .expect("open")
+        .check_models(&models)
+        .expect_err("other models");
+    assert_eq!(e.kind(), ErrorKind::Mismatch);
+    assert!(e.to_string().contains("vqvae_encoder"), "{e}");
+}
+
+#[test]
+fn a_folder_without_takes_is_refused() {
+    let Some(models) = models() else { return };
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let e = build(
+        tmp.path(),
+        &models,
+        &BuildOptions::default(),
+        &ProgressBar::hidden(),
+    )
+    .expect_err("empty corpus");
+    assert_eq!(e.kind(), ErrorKind::InvalidInput);
+}
