@@ -178,3 +178,52 @@ fn a_folder_without_takes_is_refused() {
     .expect_err("empty corpus");
     assert_eq!(e.kind(), ErrorKind::InvalidInput);
 }
+
+#[test]
+fn the_command_line_builds_and_describes_a_database() {
+    if models().is_none() {
+        return;
+    }
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = corpus(tmp.path());
+    let out = tmp.path().join("cli.qpdb");
+    let exe = env!("CARGO_BIN_EXE_qpgesture");
+    let run = |args: &[&std::ffi::OsStr]| {
+        std::process::Command::new(exe)
+            .args(args)
+            .output()
+            .expect("run qpgesture")
+    };
+    let built = run(&[
+        "build-db".as_ref(),
+        "--corpus".as_ref(),
+        dir.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    let stdout = String::from_utf8_lossy(&built.stdout);
+    assert!(
+        built.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&built.stderr)
+    );
+    assert!(stdout.contains("2 takes"), "{stdout}");
+    let db = Database::open(&out).expect("open");
+    assert!(!db.header().settings.mirror);
+    assert!(db.header().takes.iter().all(|t| !t.mirrored));
+
+    let shown = run(&["db".as_ref(), "info".as_ref(), out.as_os_str()]);
+    let text = String::from_utf8_lossy(&shown.stdout);
+    assert!(shown.status.success());
+    assert!(text.contains("2 original, 0 mirrored"), "{text}");
+    assert!(text.contains("velocity_first"), "{text}");
+
+    // A damaged file: one error line and exit code 2, no panic.
+    let mut bytes = std::fs::read(&out).expect("read");
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 1;
+    std::fs::write(&out, &bytes).expect("write");
+    let bad = run(&["db".as_ref(), "info".as_ref(), out.as_os_str()]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("checksum"));
+}
