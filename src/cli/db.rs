@@ -71,9 +71,10 @@ pub fn run_build(args: BuildDbArgs) -> crate::Result<ExitCode> {
         .map(|m| m.len())
         .unwrap_or_default();
     println!(
-        "wrote {}: {} takes, {} clips, {} positions ({:.1} s of motion), {} sentences, {} codes used; {:.2} MB; built in {:.1} s ({:.2} s of corpus per second)",
+        "wrote {}: {} takes{}, {} clips, {} positions ({:.1} s of motion), {} sentences, {} codes used; {:.2} MB; built in {:.1} s ({:.2} s of corpus per second)",
         args.out.display(),
         s.takes,
+        if s.mirrored { " + mirrored copies" } else { "" },
         s.clips,
         s.positions,
         s.seconds,

@@ -48,7 +48,9 @@ pub struct BuildOptions {
 /// What a build produced, for the command line.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct BuildSummary {
+    /// Original takes (mirrored copies not counted).
     pub takes: usize,
+    pub mirrored: bool,
     pub clips: usize,
     pub positions: usize,
     pub sentences: usize,
@@ -62,7 +64,8 @@ impl BuildSummary {
     pub fn of(c: &Contents) -> BuildSummary {
         let h = &c.header;
         BuildSummary {
-            takes: h.takes.len(),
+            takes: h.takes.iter().filter(|t| !t.mirrored).count(),
+            mirrored: h.settings.mirror,
             clips: h.counts.clips,
             positions: h.counts.positions,
             sentences: h.counts.sentences,
@@ -87,6 +90,8 @@ struct Builder {
     velocity_first: Vec<f32>,
     velocity_last: Vec<f32>,
     clip_count: usize,
+    /// Time spent in the phase encoder, for the debug log.
+    phase_seconds: f64,
 }
 
 fn to_u32(n: usize, what: &str) -> Result<u32> {
@@ -162,6 +167,7 @@ pub fn build(
         }
         progress.inc(1);
     }
+    tracing::debug!("phase manifold: {:.1} s", b.phase_seconds);
     progress.set_message("codes");
     let skeleton = skeleton.ok_or_else(|| Error::invalid("no motion in the corpus"))?;
     let base = mean
@@ -250,6 +256,7 @@ fn add_phase(
     a: usize,
     end: usize,
 ) -> Result<()> {
+    let started = std::time::Instant::now();
     let frames: Vec<usize> = (a..end).collect();
     for batch in frames.chunks(PHASE_BATCH) {
         let windows: Vec<Vec<Velocity>> = batch
@@ -265,6 +272,7 @@ fn add_phase(
             b.phase.extend_from_slice(&m);
         }
     }
+    b.phase_seconds += started.elapsed().as_secs_f64();
     Ok(())
 }
 
@@ -278,6 +286,7 @@ fn finish(
     base: crate::motion::Pose,
     takes: Vec<TakeEntry>,
 ) -> Result<Contents> {
+    let started = std::time::Instant::now();
     let text_dim = models.text.dim();
     let mut sentence_embeddings = Vec::with_capacity(b.sentence_text.len() * text_dim);
     for batch in b.sentence_text.chunks(TEXT_BATCH) {
@@ -288,10 +297,20 @@ fn finish(
             sentence_embeddings.extend(e.iter().map(|x| (f64::from(*x) * k) as f32));
         }
     }
+    tracing::debug!(
+        "{} sentences embedded: {:.1} s",
+        b.sentence_text.len(),
+        started.elapsed().as_secs_f64()
+    );
+    let started = std::time::Instant::now();
     let codebook = models.vqvae_decoder.params().codebook_size as usize;
     let signatures = codes::signatures(&models.vqvae_decoder, codebook, settings.signature_run)?;
     let pose_order = pose_order_table(&signatures, FRAME_DIM)?;
     let frequency = codes::frequency(&b.codes, codebook);
+    tracing::debug!(
+        "signatures and pose order: {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
     let map = JointMap::resolve(&skeleton);
     let joint_heights = codes::joint_heights(&signatures, standardizer, &skeleton, &map, &base)?;
     let skeleton_bvh = bvh::to_string(&Motion {

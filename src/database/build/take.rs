@@ -1,6 +1,7 @@
 //! One take read for the database: 60 fps features and velocity (and the mirrored copy's), the
 //! audio tokens folded into symbols, the words.
 
+use crate::corpus::check::assess;
 use crate::corpus::{read_wav, read_words, TakeFiles, Word};
 use crate::models::AudioQuantizer;
 use crate::motion::{bvh, features, mirror, resample, rotational_velocity, Frame, JointMap};
@@ -25,15 +26,44 @@ pub struct Take {
     pub words: Vec<Word>,
 }
 
+/// Reads one take, refusing it (naming its problems) when `corpus check` would find it unusable,
+/// as the export does.
 pub fn read(files: &TakeFiles, audio: &AudioQuantizer, with_mirror: bool) -> Result<Take> {
-    let (motion, _) = bvh::read(&files.bvh)?;
+    let (motion, warnings) = bvh::read(&files.bvh)?;
+    let (samples, info) = read_wav(&files.wav)?;
+    let words = match &files.words {
+        Some(path) => read_words(path)?,
+        None => Vec::new(),
+    };
+    let report = assess(
+        files,
+        Some((&motion, &warnings)),
+        Some(&info),
+        files.words.as_ref().map(|_| words.as_slice()),
+        Vec::new(),
+    );
+    if !report.usable {
+        let list: Vec<String> = report
+            .problems
+            .iter()
+            .filter(|p| p.is_error())
+            .map(|p| p.message.clone())
+            .collect();
+        return Err(Error::invalid(format!(
+            "take {} is unusable: {} (run `qpgesture corpus check`)",
+            files.name,
+            list.join("; ")
+        )));
+    }
+    for p in &report.problems {
+        tracing::warn!("take {}: {}", files.name, p.message);
+    }
     let at60 = resample(&motion, 60.0);
     let mut variants = vec![variant(at60, false)?];
     if with_mirror {
         let m = mirror(&variants[0].motion);
         variants.push(variant(m, true)?);
     }
-    let (samples, _) = read_wav(&files.wav)?;
     let tokens = audio.quantize(&samples)?;
     if tokens.is_empty() {
         return Err(Error::invalid(format!(
@@ -49,10 +79,6 @@ pub fn read(files: &TakeFiles, audio: &AudioQuantizer, with_mirror: bool) -> Res
                 .map_err(|_| Error::mismatch("audio_quantizer", "folded symbols exceed u32"))
         })
         .collect::<Result<Vec<u32>>>()?;
-    let words = match &files.words {
-        Some(path) => read_words(path)?,
-        None => Vec::new(),
-    };
     Ok(Take {
         name: files.name.clone(),
         variants,
