@@ -139,6 +139,46 @@ fn a_synthetic_corpus_builds_into_a_consistent_database() {
         let row = &p.joint_heights[c * 15..(c + 1) * 15];
         assert!(row[head] > row[spine], "code {c}: {row:?}");
     }
+    // Phase: the first frame's manifold is the encoder's over a window of the take's velocity
+    // centred on it, the take's first frame replicated before it.
+    let t0 = &h.takes[0];
+    let (motion, _) =
+        qpgesture::motion::bvh::read(&dir.join(format!("{}.bvh", t0.name))).expect("bvh");
+    let at60 = qpgesture::motion::resample(&motion, 60.0);
+    let map = qpgesture::motion::JointMap::resolve(&at60.skeleton);
+    let feats = qpgesture::motion::features(&at60, &map).expect("features");
+    let vel = qpgesture::motion::rotational_velocity(&feats, 60.0);
+    let f0 = clip0.first_frame;
+    let window: Vec<[f32; 135]> = (0..240)
+        .map(|i| vel[(f0 + i).saturating_sub(120).min(vel.len() - 1)])
+        .collect();
+    let expected = models.phase.manifold(&[&window]).expect("phase");
+    for (a, b) in expected[0].iter().zip(&p.phase[..16]) {
+        assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+    }
+    assert_eq!(&p.velocity_first.expect("velocity")[..135], &vel[f0][..]);
+
+    // The matcher takes the database as it is: one step on a position's own speech.
+    use qpgesture::matching::matcher::{Controls, Matcher, State, StepInput};
+    let data = db.match_data().expect("match data");
+    let controls = Controls::default();
+    let state = State::initial(&data, &controls).expect("state");
+    let q = (0..n)
+        .find(|&i| p.sentences[i] != NO_SENTENCE)
+        .expect("a position with words");
+    let t = h.counts.text_dim;
+    let sentence = p.sentences[q] as usize;
+    let input = StepInput {
+        audio_window: &p.audio_windows[q * w..(q + 1) * w],
+        audio_features: None,
+        text: Some(&p.sentence_embeddings[sentence * t..(sentence + 1) * t]),
+        state: &state,
+    };
+    let choice = Matcher::new(&data)
+        .step(&data, &input, &controls)
+        .expect("step");
+    assert_eq!(choice.codes, data.segment(choice.position as usize));
+
     let (skeleton, _) = db.skeleton().expect("skeleton");
     assert!(skeleton.joints.len() >= 15);
 
