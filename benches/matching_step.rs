@@ -1,0 +1,596 @@
+//! One full matching step (DESIGN.md §6, §8) on a synthetic 4-hour database of the paper's sizes:
+//! 108,000 code positions in clips of 20–80, 512 codes, 9-symbol audio windows over a 102,400
+//! alphabet, 384-d text over deduplicated sentences, 16-d phase per frame, 135-d signatures.
+//!
+//! Besides criterion's estimates it times 2,000 single steps itself (a stream advancing through
+//! varied queries) and prints p50 / p99 per step for the full step (audio + text + phase, the
+//! default controls), audio only and text only. The matcher is single-threaded: one core.
+//!
+//! With `QPGESTURE_BENCH_EXPORT=DIR` it writes the database, the queries, the states the stream
+//! passed through, Rust's choices and its timings to DIR as `.npy` / JSON, for
+//! `bench/authors_loop.py` (see bench/README.md). `bash bench/run_step_comparison.sh` runs both.
+//!
+//! Run: `cargo bench --bench matching_step`
+
+use criterion::Criterion;
+use qpgesture::matching::matcher::{
+    pose_order_table, Ablation, Controls, MatchData, MatchParts, Matcher, Modality, State,
+    StepChoice, StepInput, CODE_FRAMES, NO_SENTENCE, PHASE_DIM, STEP_CODES,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::hint::black_box;
+use std::io::Write;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+const POSITIONS: usize = 108_000;
+const CODES: usize = 512;
+const GROUP: u32 = 320;
+const WINDOW: usize = 9;
+const TEXT_DIM: usize = 384;
+const JOINTS: usize = 45;
+const SIGNATURE_DIM: usize = JOINTS * 3;
+const TOPICS: usize = 64;
+const COMMON_SENTENCES: usize = 2_000;
+const QUERIES: usize = 256;
+const TIMED_STEPS: usize = 2_000;
+
+/// A draw from a Zipf-like law over `0..n` (weight 1 / (i + 1)^s), by inverse CDF.
+struct Zipf {
+    cdf: Vec<f64>,
+}
+
+impl Zipf {
+    fn new(n: usize, s: f64) -> Zipf {
+        let mut acc = 0.0;
+        let mut cdf: Vec<f64> = (0..n)
+            .map(|i| {
+                acc += 1.0 / ((i + 1) as f64).powf(s);
+                acc
+            })
+            .collect();
+        for x in &mut cdf {
+            *x /= acc;
+        }
+        Zipf { cdf }
+    }
+    fn sample(&self, rng: &mut ChaCha8Rng) -> usize {
+        let u: f64 = rng.random();
+        self.cdf.partition_point(|&c| c < u).min(self.cdf.len() - 1)
+    }
+}
+
+/// Roughly normal noise (sum of four uniforms, centred).
+fn noise(rng: &mut ChaCha8Rng) -> f32 {
+    (0..4).map(|_| rng.random::<f32>()).sum::<f32>() - 2.0
+}
+
+/// Audio symbols: each vq-wav2vec group's index drawn from a Zipf law over a shuffled group
+/// (skewed, as real token usage is), folded `g0 · 320 + g1`; with probability 0.2 the previous
+/// symbol repeats (slow speech, silence).
+struct Tokens {
+    zipf: Zipf,
+    perm0: Vec<u32>,
+    perm1: Vec<u32>,
+}
+
+impl Tokens {
+    /// The law, from its own seed (the database and the queries share it).
+    fn new() -> Tokens {
+        let rng = &mut ChaCha8Rng::seed_from_u64(320);
+        let perm = |rng: &mut ChaCha8Rng| {
+            let mut p: Vec<u32> = (0..GROUP).collect();
+            for i in (1..p.len()).rev() {
+                p.swap(i, rng.random_range(0..=i));
+            }
+            p
+        };
+        let perm0 = perm(rng);
+        let perm1 = perm(rng);
+        Tokens {
+            zipf: Zipf::new(GROUP as usize, 1.0),
+            perm0,
+            perm1,
+        }
+    }
+    /// A token stream of `len` symbols.
+    fn stream(&self, rng: &mut ChaCha8Rng, len: usize) -> Vec<u32> {
+        let mut out: Vec<u32> = Vec::with_capacity(len);
+        for _ in 0..len {
+            let repeat = rng.random::<f32>() < 0.2;
+            let s = match out.last() {
+                Some(&last) if repeat => last,
+                _ => {
+                    let g0 = self.perm0[self.zipf.sample(rng)];
+                    let g1 = self.perm1[self.zipf.sample(rng)];
+                    g0 * GROUP + g1
+                }
+            };
+            out.push(s);
+        }
+        out
+    }
+}
+
+/// Text embeddings: a topic centroid plus noise, L2-normalised (MiniLM-like: sentences of one
+/// topic are close, all share some direction).
+fn embedding(rng: &mut ChaCha8Rng, topics: &[f32], out: &mut [f32]) {
+    let t = rng.random_range(0..TOPICS);
+    let centre = &topics[t * TEXT_DIM..(t + 1) * TEXT_DIM];
+    for (o, &c) in out.iter_mut().zip(centre) {
+        *o = c + 0.8 * noise(rng);
+    }
+    let n = out.iter().map(|x| x * x).sum::<f32>().sqrt();
+    for o in out.iter_mut() {
+        *o /= n;
+    }
+}
+
+/// The synthetic database, owned; [`Db::parts`] lends it to the matcher.
+struct Db {
+    codes: Vec<u32>,
+    clips: Vec<u32>,
+    has_step: Vec<u8>,
+    audio_windows: Vec<u32>,
+    sentences: Vec<u32>,
+    sentence_embeddings: Vec<f32>,
+    first_frames: Vec<u32>,
+    phase: Vec<f32>,
+    signatures: Vec<f32>,
+    pose_order: Vec<u16>,
+    frequency: Vec<f32>,
+    joint_heights: Vec<f32>,
+    clip_count: usize,
+    /// The text topic centroids (TOPICS × 384), for queries from the same law.
+    topics: Vec<f32>,
+}
+
+/// The test speech of one step.
+struct Query {
+    audio: Vec<u32>,
+    text: Vec<f32>,
+}
+
+/// Generation, deterministic from seed 2023 (documented in bench/README.md):
+/// 1. Clips of 20–80 positions (uniform) until 108,000 positions (a short remainder joins the
+///    last clip).
+/// 2. Codes: per clip a walk that stays on its code with probability 0.3 and otherwise draws
+///    from a Zipf law (s = 0.8) over the shuffled 512 codes; frequencies are the code counts.
+/// 3. Audio: per clip a token stream of length L + 8 ([`Tokens`]); the window of position p is
+///    the stream at p..p+9 (the symbols at the code centres p−4..=p+4), as the builder slides it.
+/// 4. Text: per position no words with probability 0.05; else the previous position's sentence
+///    with probability 0.6; else one of 2,000 common sentences (Zipf, s = 1) with probability
+///    0.25, else a new sentence. Embeddings as [`embedding`].
+/// 5. Phase: per clip and channel an amplitude (0.2–1.2, slowly varying) and a frequency
+///    (0.5–3 Hz at 60 fps); frame values A·sin(2πS), A·cos(2πS).
+/// 6. Signatures: 45 joints × 3, a rest pose plus per-code offsets; joint heights are the y's.
+fn database() -> Db {
+    let mut rng = ChaCha8Rng::seed_from_u64(2023);
+    // 1.
+    let mut lengths = Vec::new();
+    let mut total = 0;
+    while total < POSITIONS {
+        let len = rng.random_range(20..=80).min(POSITIONS - total);
+        if len < 20 {
+            *lengths.last_mut().expect("a clip") += len;
+        } else {
+            lengths.push(len);
+        }
+        total += len;
+    }
+    // 2.
+    let mut code_perm: Vec<u32> = (0..CODES as u32).collect();
+    for i in (1..CODES).rev() {
+        code_perm.swap(i, rng.random_range(0..=i));
+    }
+    let code_zipf = Zipf::new(CODES, 0.8);
+    let tokens = Tokens::new();
+    let sentence_zipf = Zipf::new(COMMON_SENTENCES, 1.0);
+    let topics: Vec<f32> = (0..TOPICS * TEXT_DIM).map(|_| noise(&mut rng)).collect();
+
+    let mut db = Db {
+        codes: Vec::with_capacity(POSITIONS),
+        clips: Vec::with_capacity(POSITIONS),
+        has_step: Vec::with_capacity(POSITIONS),
+        audio_windows: Vec::with_capacity(POSITIONS * WINDOW),
+        sentences: Vec::with_capacity(POSITIONS),
+        sentence_embeddings: Vec::new(),
+        first_frames: Vec::with_capacity(POSITIONS),
+        phase: Vec::with_capacity(POSITIONS * CODE_FRAMES * PHASE_DIM),
+        signatures: Vec::new(),
+        pose_order: Vec::new(),
+        frequency: Vec::new(),
+        joint_heights: Vec::new(),
+        clip_count: lengths.len(),
+        topics: topics.clone(),
+    };
+    let mut sentence_count = 0u32;
+    let mut common_ids = vec![NO_SENTENCE; COMMON_SENTENCES];
+    let mut new_sentence = |db: &mut Db, rng: &mut ChaCha8Rng| {
+        let at = db.sentence_embeddings.len();
+        db.sentence_embeddings.resize(at + TEXT_DIM, 0.0);
+        embedding(rng, &topics, &mut db.sentence_embeddings[at..]);
+        sentence_count += 1;
+        sentence_count - 1
+    };
+    for (clip, &len) in lengths.iter().enumerate() {
+        let mut code = code_perm[code_zipf.sample(&mut rng)];
+        let stream = tokens.stream(&mut rng, len + WINDOW - 1);
+        let mut sentence = NO_SENTENCE;
+        for i in 0..len {
+            if i > 0 && rng.random::<f32>() >= 0.3 {
+                code = code_perm[code_zipf.sample(&mut rng)];
+            }
+            db.first_frames.push((db.codes.len() * CODE_FRAMES) as u32);
+            db.codes.push(code);
+            db.clips.push(clip as u32);
+            db.has_step.push(u8::from(i + STEP_CODES <= len));
+            db.audio_windows.extend_from_slice(&stream[i..i + WINDOW]);
+            let u: f32 = rng.random();
+            sentence = if u < 0.05 {
+                NO_SENTENCE
+            } else if sentence != NO_SENTENCE && u < 0.05 + 0.6 {
+                sentence
+            } else if rng.random::<f32>() < 0.25 {
+                let k = sentence_zipf.sample(&mut rng);
+                if common_ids[k] == NO_SENTENCE {
+                    common_ids[k] = new_sentence(&mut db, &mut rng);
+                }
+                common_ids[k]
+            } else {
+                new_sentence(&mut db, &mut rng)
+            };
+            db.sentences.push(sentence);
+        }
+        // 5.
+        let channels: Vec<(f32, f32, f32)> = (0..PHASE_DIM / 2)
+            .map(|_| {
+                (
+                    rng.random_range(0.2..1.2f32),
+                    rng.random_range(0.5..3.0f32) / 60.0,
+                    rng.random::<f32>(),
+                )
+            })
+            .collect();
+        for f in 0..len * CODE_FRAMES {
+            for &(a, freq, s0) in &channels {
+                let amp = a * (1.0 + 0.3 * (f as f32 * 0.01).sin());
+                let s = s0 + freq * f as f32;
+                let angle = std::f32::consts::TAU * s;
+                db.phase.push(amp * angle.sin());
+                db.phase.push(amp * angle.cos());
+            }
+        }
+    }
+    // 6.
+    let rest: Vec<f32> = (0..SIGNATURE_DIM).map(|_| noise(&mut rng)).collect();
+    for _ in 0..CODES {
+        db.signatures
+            .extend(rest.iter().map(|&r| r + 0.3 * noise(&mut rng)));
+    }
+    db.joint_heights = (0..CODES * JOINTS)
+        .map(|i| db.signatures[(i / JOINTS) * SIGNATURE_DIM + (i % JOINTS) * 3 + 1])
+        .collect();
+    db.pose_order = pose_order_table(&db.signatures, SIGNATURE_DIM).expect("pose order");
+    let mut counts = vec![0u32; CODES];
+    for &c in &db.codes {
+        counts[c as usize] += 1;
+    }
+    db.frequency = counts
+        .iter()
+        .map(|&n| n as f32 / POSITIONS as f32)
+        .collect();
+    db
+}
+
+/// Test speech from the same laws as the database (a fresh stream and fresh sentences).
+fn queries(db: &Db) -> Vec<Query> {
+    let mut rng = ChaCha8Rng::seed_from_u64(2024);
+    let tokens = Tokens::new();
+    let topics = &db.topics;
+    (0..QUERIES)
+        .map(|_| {
+            let audio = tokens.stream(&mut rng, WINDOW);
+            let mut text = vec![0.0; TEXT_DIM];
+            embedding(&mut rng, topics, &mut text);
+            Query { audio, text }
+        })
+        .collect()
+}
+
+impl Db {
+    fn parts(&self) -> MatchParts<'_> {
+        MatchParts {
+            codebook_size: CODES,
+            window: WINDOW,
+            codes: &self.codes,
+            clips: &self.clips,
+            has_step: &self.has_step,
+            audio_windows: &self.audio_windows,
+            audio_features: None,
+            audio_feature_dim: 0,
+            sentences: &self.sentences,
+            sentence_embeddings: &self.sentence_embeddings,
+            text_dim: TEXT_DIM,
+            first_frames: &self.first_frames,
+            phase: &self.phase,
+            velocity_first: None,
+            velocity_last: None,
+            velocity_dim: 0,
+            signatures: &self.signatures,
+            signature_dim: SIGNATURE_DIM,
+            pose_order: &self.pose_order,
+            frequency: &self.frequency,
+            joint_heights: &self.joint_heights,
+            joints: JOINTS,
+        }
+    }
+}
+
+/// A stream of steps: query `i % QUERIES` after the state the previous step left.
+struct Stream<'a> {
+    data: &'a MatchData<'a>,
+    queries: &'a [Query],
+    matcher: Matcher,
+    state: State,
+    next: usize,
+    text: bool,
+}
+
+impl<'a> Stream<'a> {
+    fn new(data: &'a MatchData<'a>, queries: &'a [Query], controls: &Controls) -> Stream<'a> {
+        Stream {
+            data,
+            queries,
+            matcher: Matcher::new(data),
+            state: State::initial(data, controls).expect("initial state"),
+            next: 0,
+            text: controls.ablation.text,
+        }
+    }
+    /// One step; returns the state it started from and the choice.
+    fn step(&mut self, controls: &Controls) -> (State, StepChoice) {
+        let q = &self.queries[self.next % self.queries.len()];
+        self.next += 1;
+        let input = StepInput {
+            audio_window: &q.audio,
+            audio_features: None,
+            text: self.text.then_some(q.text.as_slice()),
+            state: &self.state,
+        };
+        let choice = self
+            .matcher
+            .step(self.data, &input, controls)
+            .expect("step");
+        let before = self.state;
+        self.state = self.state.advance(self.data, &choice).expect("advance");
+        (before, choice)
+    }
+}
+
+struct Timing {
+    p50_us: f64,
+    p99_us: f64,
+    max_us: f64,
+    mean_us: f64,
+}
+
+/// Times `steps` single steps of a fresh stream (after 50 untimed ones).
+fn time_steps(data: &MatchData, queries: &[Query], controls: &Controls, steps: usize) -> Timing {
+    let mut stream = Stream::new(data, queries, controls);
+    for _ in 0..50.min(steps) {
+        black_box(stream.step(controls));
+    }
+    let mut times: Vec<f64> = (0..steps)
+        .map(|_| {
+            let t = Instant::now();
+            black_box(stream.step(controls));
+            t.elapsed().as_secs_f64() * 1e6
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    let at = |q: f64| times[((times.len() - 1) as f64 * q).round() as usize];
+    Timing {
+        p50_us: at(0.5),
+        p99_us: at(0.99),
+        max_us: times[times.len() - 1],
+        mean_us: times.iter().sum::<f64>() / times.len() as f64,
+    }
+}
+
+fn controls_for(variant: &str) -> Controls {
+    let ablation = match variant {
+        "full" => Ablation::default(),
+        "audio_only" => Ablation {
+            text: false,
+            ..Ablation::default()
+        },
+        "text_only" => Ablation {
+            audio: false,
+            ..Ablation::default()
+        },
+        _ => unreachable!(),
+    };
+    Controls {
+        ablation,
+        ..Controls::default()
+    }
+}
+
+const VARIANTS: [&str; 3] = ["full", "audio_only", "text_only"];
+
+fn write_npy(dir: &Path, name: &str, descr: &str, shape: &[usize], bytes: &[u8]) {
+    let shape = match shape {
+        [n] => format!("({n},)"),
+        _ => format!(
+            "({})",
+            shape
+                .iter()
+                .map(|n| n.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    };
+    let mut header = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}");
+    while (10 + header.len() + 1) % 64 != 0 {
+        header.push(' ');
+    }
+    header.push('\n');
+    let mut f = std::io::BufWriter::new(
+        std::fs::File::create(dir.join(format!("{name}.npy"))).expect("create .npy"),
+    );
+    f.write_all(b"\x93NUMPY\x01\x00").expect("write");
+    f.write_all(&(header.len() as u16).to_le_bytes())
+        .expect("write");
+    f.write_all(header.as_bytes()).expect("write");
+    f.write_all(bytes).expect("write");
+}
+
+fn u32s(x: &[u32]) -> Vec<u8> {
+    x.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+fn f32s(x: &[f32]) -> Vec<u8> {
+    x.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+/// The database, the queries of the first `QUERIES` full steps with the states they started
+/// from, and Rust's choices, for bench/authors_loop.py.
+fn export(dir: &Path, db: &Db, data: &MatchData, queries: &[Query]) {
+    std::fs::create_dir_all(dir).expect("export folder");
+    let p = POSITIONS;
+    let s = db.sentence_embeddings.len() / TEXT_DIM;
+    let f = db.phase.len() / PHASE_DIM;
+    write_npy(dir, "codes", "<u4", &[p], &u32s(&db.codes));
+    write_npy(dir, "clips", "<u4", &[p], &u32s(&db.clips));
+    write_npy(dir, "has_step", "|u1", &[p], &db.has_step);
+    write_npy(
+        dir,
+        "audio_windows",
+        "<u4",
+        &[p, WINDOW],
+        &u32s(&db.audio_windows),
+    );
+    write_npy(dir, "sentences", "<u4", &[p], &u32s(&db.sentences));
+    write_npy(
+        dir,
+        "sentence_embeddings",
+        "<f4",
+        &[s, TEXT_DIM],
+        &f32s(&db.sentence_embeddings),
+    );
+    write_npy(dir, "first_frames", "<u4", &[p], &u32s(&db.first_frames));
+    write_npy(dir, "phase", "<f4", &[f, PHASE_DIM], &f32s(&db.phase));
+    write_npy(
+        dir,
+        "signatures",
+        "<f4",
+        &[CODES, SIGNATURE_DIM],
+        &f32s(&db.signatures),
+    );
+    write_npy(dir, "frequency", "<f4", &[CODES], &f32s(&db.frequency));
+
+    let controls = controls_for("full");
+    let mut stream = Stream::new(data, queries, &controls);
+    let (mut prev, mut tails, mut chosen, mut winners) = (vec![], vec![], vec![], vec![]);
+    for _ in 0..QUERIES {
+        let (state, choice) = stream.step(&controls);
+        prev.push(state.prev_code);
+        tails.extend(state.phase_tail.iter().flatten());
+        chosen.extend_from_slice(&choice.codes);
+        winners.push(u8::from(choice.winner == Modality::Text));
+    }
+    let audio: Vec<u32> = queries.iter().flat_map(|q| q.audio.clone()).collect();
+    let text: Vec<f32> = queries.iter().flat_map(|q| q.text.clone()).collect();
+    write_npy(dir, "q_audio", "<u4", &[QUERIES, WINDOW], &u32s(&audio));
+    write_npy(dir, "q_text", "<f4", &[QUERIES, TEXT_DIM], &f32s(&text));
+    write_npy(dir, "q_prev", "<u4", &[QUERIES], &u32s(&prev));
+    write_npy(
+        dir,
+        "q_phase",
+        "<f4",
+        &[QUERIES, 8, PHASE_DIM],
+        &f32s(&tails),
+    );
+    write_npy(
+        dir,
+        "rust_codes",
+        "<u4",
+        &[QUERIES, STEP_CODES],
+        &u32s(&chosen),
+    );
+    write_npy(dir, "rust_text_won", "|u1", &[QUERIES], &winners);
+}
+
+fn main() {
+    // `cargo bench` passes --bench; `cargo test --benches` does not: then run a few steps
+    // without timing anything.
+    let benching = std::env::args().any(|a| a == "--bench");
+    let t = Instant::now();
+    let db = database();
+    let data = MatchData::new(db.parts()).expect("match data");
+    let queries = queries(&db);
+    let sentences = db.sentence_embeddings.len() / TEXT_DIM;
+    let with_words = db.sentences.iter().filter(|&&s| s != NO_SENTENCE).count();
+    let codes_used = db.frequency.iter().filter(|&&f| f > 0.0).count();
+    println!(
+        "synthetic database: {POSITIONS} positions in {} clips, {} frames ({:.2} h at 60 fps), \
+         {codes_used} of {CODES} codes used, {sentences} distinct sentences, {with_words} positions \
+         with words; built in {:.1} s",
+        db.clip_count,
+        data.frame_count(),
+        data.frame_count() as f64 / 60.0 / 3600.0,
+        t.elapsed().as_secs_f64()
+    );
+    if !benching {
+        for v in VARIANTS {
+            let controls = controls_for(v);
+            let mut stream = Stream::new(&data, &queries, &controls);
+            for _ in 0..3 {
+                black_box(stream.step(&controls));
+            }
+        }
+        return;
+    }
+    let export_dir = std::env::var_os("QPGESTURE_BENCH_EXPORT");
+    if let Some(dir) = &export_dir {
+        export(Path::new(dir), &db, &data, &queries);
+        println!("exported to {}", Path::new(dir).display());
+    }
+
+    let mut json = Vec::new();
+    for v in VARIANTS {
+        let tm = time_steps(&data, &queries, &controls_for(v), TIMED_STEPS);
+        println!(
+            "RUST step {v:<10} over {TIMED_STEPS} steps: p50 {:.1} µs  p99 {:.1} µs  max {:.1} µs  \
+             mean {:.1} µs",
+            tm.p50_us, tm.p99_us, tm.max_us, tm.mean_us
+        );
+        json.push(format!(
+            "\"{v}\": {{\"p50_us\": {:.2}, \"p99_us\": {:.2}, \"max_us\": {:.2}, \"mean_us\": {:.2}, \
+             \"steps\": {TIMED_STEPS}}}",
+            tm.p50_us, tm.p99_us, tm.max_us, tm.mean_us
+        ));
+    }
+    if let Some(dir) = &export_dir {
+        std::fs::write(
+            Path::new(dir).join("rust_timings.json"),
+            format!("{{{}}}\n", json.join(", ")),
+        )
+        .expect("write timings");
+    }
+
+    let mut c = Criterion::default()
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(4))
+        .sample_size(20)
+        .configure_from_args();
+    let mut group = c.benchmark_group("matching_step_4h_108k");
+    for v in VARIANTS {
+        let controls = controls_for(v);
+        let mut stream = Stream::new(&data, &queries, &controls);
+        group.bench_function(v, |b| b.iter(|| black_box(stream.step(&controls))));
+    }
+    group.finish();
+    c.final_summary();
+}
