@@ -197,15 +197,44 @@ fn inconsistent_contents_are_not_written() {
 fn a_well_checksummed_but_inconsistent_file_is_refused() {
     let (_dir, path, _) = written(true);
     let mut bytes = std::fs::read(&path).expect("read");
-    let text = String::from_utf8_lossy(&bytes).into_owned();
-    let at = text.find("\"codebook_size\":4").expect("count in header");
-    let digit = at + "\"codebook_size\":".len();
-    bytes[digit] = b'5';
+    let at = find(&bytes, b"\"codebook_size\":4").expect("count in header");
+    bytes[at + b"\"codebook_size\":".len()] = b'5';
     let body = bytes.len() - 4;
     let crc = crc32(&bytes[..body]);
     bytes[body..].copy_from_slice(&crc.to_le_bytes());
     let e = refused(&bytes);
     assert_eq!(e.kind(), ErrorKind::Mismatch, "{e}");
+    assert!(
+        !e.to_string().contains("checksum") && !e.to_string().contains("JSON"),
+        "{e}"
+    );
+}
+
+/// Header counts that disagree with the sections are refused: not written, and not loaded even
+/// under a valid checksum.
+#[test]
+fn header_counts_must_match_the_sections() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("counts.qpdb");
+    let mut c = contents(true);
+    c.header.counts.frames += 8;
+    assert!(write(&c, &path).is_err());
+    assert!(!path.exists());
+
+    let (_dir, path, _) = written(true);
+    let mut bytes = std::fs::read(&path).expect("read");
+    let at = find(&bytes, b"\"frames\":48").expect("frame count in header");
+    bytes[at + b"\"frames\":".len()] = b'5';
+    let body = bytes.len() - 4;
+    let crc = crc32(&bytes[..body]);
+    bytes[body..].copy_from_slice(&crc.to_le_bytes());
+    let e = refused(&bytes);
+    assert_eq!(e.kind(), ErrorKind::Mismatch);
+    assert!(e.to_string().contains("header counts"), "{e}");
+}
+
+fn find(bytes: &[u8], what: &[u8]) -> Option<usize> {
+    bytes.windows(what.len()).position(|w| w == what)
 }
 
 fn crc32(bytes: &[u8]) -> u32 {

@@ -77,8 +77,18 @@ impl Database {
         };
         // Every slice is cast once here, so `parts` cannot fail later.
         db.try_parts()?;
-        db.match_data()
+        let data = db
+            .match_data()
             .map_err(|e| Error::mismatch(&what, e.to_string()))?;
+        let c = &db.header.counts;
+        let said = (c.positions, c.frames, c.sentences);
+        let found = (data.positions(), data.frame_count(), data.sentence_count());
+        if said != found {
+            return Err(Error::mismatch(
+                &what,
+                format!("the header counts (positions, frames, sentences) {said:?}, the sections hold {found:?}"),
+            ));
+        }
         Ok(db)
     }
 

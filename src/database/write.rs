@@ -187,7 +187,15 @@ fn layout(header: &Header, data: &[(&'static str, Data<'_>)]) -> Result<(Vec<u8>
 /// Writes `contents` to `path` (through a temporary file beside it, renamed at the end, so a
 /// failed write leaves no half file). The arrays are checked with [`MatchData::new`] first.
 pub fn write(contents: &Contents, path: &Path) -> Result<()> {
-    MatchData::new(contents.parts())?;
+    let data = MatchData::new(contents.parts())?;
+    let c = &contents.header.counts;
+    let said = (c.positions, c.frames, c.sentences);
+    let found = (data.positions(), data.frame_count(), data.sentence_count());
+    if said != found {
+        return Err(Error::Internal(format!(
+            "database header counts (positions, frames, sentences) {said:?}, the arrays hold {found:?}"
+        )));
+    }
     let data = sections(contents);
     let (json, _) = layout(&contents.header, &data)?;
     let dir = match path.parent() {
