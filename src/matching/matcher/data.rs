@@ -12,6 +12,7 @@
 //! numbers (any `V` up to 135, for example a projection), and leaves both out (`None`) when it
 //! does not support the ablation. Only the pages of the two compared candidates are read per step.
 
+use super::text_store::{self, CompactTextParts};
 use super::{CODE_FRAMES, MAX_VELOCITY_DIM, PHASE_DIM, STEP_CODES, STEP_FRAMES};
 use crate::{Error, Result};
 
@@ -73,6 +74,7 @@ pub struct MatchData<'a> {
     p: MatchParts<'a>,
     sentence_count: usize,
     frame_count: usize,
+    compact_text: Option<CompactTextParts<'a>>,
 }
 
 fn check_len(what: &str, got: usize, rows: usize, width: usize) -> Result<()> {
@@ -191,7 +193,23 @@ impl<'a> MatchData<'a> {
             p,
             sentence_count,
             frame_count,
+            compact_text: None,
         })
+    }
+
+    /// The same data with the compact (i8) sentences, which the text step then uses for a first
+    /// pass; its distances and positions stay exactly those of f32 (see `text.rs`). Checks the
+    /// parts against the f32 embeddings once (one pass over them).
+    pub fn with_compact_text(self, compact: CompactTextParts<'a>) -> Result<Self> {
+        text_store::check(&compact, self.p.sentence_embeddings, self.p.text_dim)?;
+        Ok(MatchData {
+            compact_text: Some(compact),
+            ..self
+        })
+    }
+
+    pub fn compact_text(&self) -> Option<&CompactTextParts<'a>> {
+        self.compact_text.as_ref()
     }
 
     pub fn parts(&self) -> &MatchParts<'a> {

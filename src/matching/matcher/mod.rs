@@ -21,6 +21,7 @@ mod rank;
 mod state;
 mod step;
 mod text;
+mod text_store;
 
 pub use controls::{Ablation, AudioMetric, Controls, FirstCode, HeightConstraint, ModalityWeights};
 pub use data::{MatchData, MatchParts, NO_SENTENCE};
@@ -28,6 +29,7 @@ pub use phase::{phase_distance, velocity_distance};
 pub use pose::pose_order_table;
 pub use state::State;
 pub use step::Matcher;
+pub use text_store::{CompactText, CompactTextParts, MAX_COMPACT_DIM};
 
 /// Codes emitted per step (paper: 4 codes, 32 frames, 0.533 s at 60 fps).
 pub const STEP_CODES: usize = 4;

@@ -1,14 +1,49 @@
 //! Step 3: per code, the smallest cosine distance between the test context and the sentences of
 //! the eligible positions holding it, and that position (ties: the first position).
+//!
+//! # The f32 path
+//!
+//! `f_s = 1 − dot(q, s) / norm(q)` in f32 for every deduplicated sentence, four sentences per
+//! pass over the query ([`dot4`], bit for bit [`dot`]), then the per-code minimum over the
+//! positions in order with `<` (the first position wins a tie).
+//!
+//! # The compact path, and why it gives the same result
+//!
+//! With [`MatchData::with_compact_text`](super::MatchData::with_compact_text) the step first
+//! scores every sentence from its i8 codes: the query is quantised once (`q = σ_q c_q + ρ`,
+//! `‖ρ‖` in f64), the integer dot `I_s = c_q · c_s` is exact in i32, and
+//! `a_s = 1 − σ_q σ_s I_s / ‖q‖`. Since `s = σ_s c_s + r_s`,
+//! `q·s = σ_q σ_s I_s + σ_s (ρ·c_s) + q·r_s`, and by Cauchy–Schwarz, with `‖σ_s c_s‖ ≤ N_s + R_s`,
+//! the real cosine distance `1 − q·s/‖q‖` lies within `R_s + (‖ρ‖/‖q‖)(N_s + R_s)` of `a_s`.
+//! The f32 path's `f_s` lies within `η_s = 8 γ_{d+22} N_s + 2u(1 + 2N_s) + 2⁻⁸⁰` of that real
+//! value (u = 2⁻²⁴, γ_k = ku/(1 − ku); every product of the dot passes through at most d + 17
+//! roundings, the norm, the division and the subtraction add a few more; Higham, Accuracy and
+//! Stability, §3.1; doubled for margin; the last term covers underflow, given
+//! 2⁻⁴⁰ ≤ ‖q‖ ≤ 2⁴⁰ and N_s ≤ 2⁴⁰, outside which the f32 path runs). Adding f64 and f32 rounding
+//! margins for `a_s` itself gives `e_s` with `|f_s − a_s| ≤ e_s`: `L_s = a_s − e_s ≤ f_s ≤
+//! a_s + e_s = U_s`.
+//!
+//! Per code `c`: `U*_c = min U_s` over its eligible positions bounds `f*_c = min f_s` from above.
+//! A position with `L_s > U*_c` has `f_s > f*_c`: it is neither the minimum nor tied with it.
+//! Every other position is re-scored exactly in f32 (the same expression as the f32 path), and
+//! the per-code minimum over the re-scored positions, in position order with `<`, is the f32
+//! path's: removing positions whose distance exceeds the minimum changes neither the minimum nor
+//! the first position reaching it. Once a code has an exact distance, positions beyond it
+//! (`L_s >` that distance) are skipped on the same grounds. A sentence marked f32-only
+//! (NaN scale, or longer than 2⁴⁰) has `L_s = −∞`, `U_s = ∞`: always re-scored, never bounding.
+//! The bounds `R_s`, `N_s` are re-derived from the f32 embeddings when the compact parts are
+//! attached, so none of this rests on the file.
 
 use super::audio::{dot, norm};
 use super::data::{MatchData, NO_SENTENCE};
+use super::text_store::{round_up, CompactTextParts, MAX_COMPACT_DIM, MAX_NORM};
 use crate::matching::levenshtein::NO_POSITION;
 use crate::{Error, Result};
 
 /// Fills `sentence_dist` (one per deduplicated sentence), then the per-code minimum. Codes with
 /// no eligible position that has words get `f32::INFINITY` and [`NO_POSITION`]. Returns whether
-/// any code has a text distance.
+/// any code has a text distance. With compact sentences `sentence_dist` holds the first pass's
+/// approximations instead; the per-code result is the same (see the module's notes).
 pub(crate) fn text_min(
     data: &MatchData,
     query: &[f32],
@@ -29,14 +64,22 @@ pub(crate) fn text_min(
     if !(query_norm.is_finite() && query_norm > 0.0) {
         return Err(Error::invalid("text context of zero or non-finite length"));
     }
-    // Sentences are L2-normalised, so their norms are left out.
-    for (s, out) in p
-        .sentence_embeddings
-        .chunks_exact(d)
-        .zip(sentence_dist.iter_mut())
-    {
-        *out = 1.0 - dot(query, s) / query_norm;
+    if let Some(compact) = data.compact_text() {
+        if let Some(any) = compact_min(
+            data,
+            compact,
+            query,
+            query_norm,
+            &eligible,
+            sentence_dist,
+            dist,
+            pos,
+        ) {
+            return Ok(any);
+        }
     }
+    // Sentences are L2-normalised, so their norms are left out.
+    f32_distances(p.sentence_embeddings, d, query, query_norm, sentence_dist);
     dist.fill(f32::INFINITY);
     pos.fill(NO_POSITION);
     let mut any = false;
@@ -53,4 +96,259 @@ pub(crate) fn text_min(
         }
     }
     Ok(any)
+}
+
+/// `1 − q·s / |q|` for every sentence, four at a time.
+fn f32_distances(embeddings: &[f32], d: usize, query: &[f32], query_norm: f32, out: &mut [f32]) {
+    let mut rows = embeddings.chunks_exact(4 * d);
+    let mut outs = out.chunks_exact_mut(4);
+    for (block, o) in (&mut rows).zip(&mut outs) {
+        let (s0, rest) = block.split_at(d);
+        let (s1, rest) = rest.split_at(d);
+        let (s2, s3) = rest.split_at(d);
+        let x = dot4(query, [s0, s1, s2, s3]);
+        for (o, x) in o.iter_mut().zip(x) {
+            *o = 1.0 - x / query_norm;
+        }
+    }
+    for (s, o) in rows.remainder().chunks_exact(d).zip(outs.into_remainder()) {
+        *o = 1.0 - dot(query, s) / query_norm;
+    }
+}
+
+/// Four dot products in one pass over `q`, each bit for bit [`dot`]`(q, s[k])` (the same 8
+/// partial sums in the same order, the same tail and the same final sum).
+pub(super) fn dot4(q: &[f32], s: [&[f32]; 4]) -> [f32; 4] {
+    let mut acc = [[0f32; 8]; 4];
+    let n = q.len() / 8 * 8;
+    let lanes = q[..n]
+        .chunks_exact(8)
+        .zip(s[0][..n].chunks_exact(8))
+        .zip(s[1][..n].chunks_exact(8))
+        .zip(s[2][..n].chunks_exact(8))
+        .zip(s[3][..n].chunks_exact(8));
+    for ((((x, y0), y1), y2), y3) in lanes {
+        for j in 0..8 {
+            acc[0][j] += x[j] * y0[j];
+            acc[1][j] += x[j] * y1[j];
+            acc[2][j] += x[j] * y2[j];
+            acc[3][j] += x[j] * y3[j];
+        }
+    }
+    std::array::from_fn(|k| {
+        let tail: f32 = q[n..].iter().zip(&s[k][n..]).map(|(x, y)| x * y).sum();
+        acc[k].iter().sum::<f32>() + tail
+    })
+}
+
+/// [`dot4_i8`] compiled for AVX2, where the CPU has it (the baseline x86-64 target has no
+/// widening byte multiply, and the integer sums are the same either way).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn dot4_i8_avx2(q: &[i8], s: [&[i8]; 4]) -> [i32; 4] {
+    dot4_i8(q, s)
+}
+
+/// [`dot4_i8`] on AVX2 when `avx2` (the CPU's support, detected once per step).
+#[inline]
+fn dot4_i8_dispatch(avx2: bool, q: &[i8], s: [&[i8]; 4]) -> [i32; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        // SAFETY: `avx2` comes from `is_x86_feature_detected!("avx2")` on this CPU.
+        return unsafe { dot4_i8_avx2(q, s) };
+    }
+    let _ = avx2;
+    dot4_i8(q, s)
+}
+
+/// Four exact integer dot products in one pass over `q` (|codes| ≤ 128, d ≤ 4096: no overflow).
+#[inline(always)]
+fn dot4_i8(q: &[i8], s: [&[i8]; 4]) -> [i32; 4] {
+    let mut acc = [[0i32; 16]; 4];
+    let n = q.len() / 16 * 16;
+    let lanes = q[..n]
+        .chunks_exact(16)
+        .zip(s[0][..n].chunks_exact(16))
+        .zip(s[1][..n].chunks_exact(16))
+        .zip(s[2][..n].chunks_exact(16))
+        .zip(s[3][..n].chunks_exact(16));
+    for ((((x, y0), y1), y2), y3) in lanes {
+        for j in 0..16 {
+            let x = i32::from(x[j]);
+            acc[0][j] += x * i32::from(y0[j]);
+            acc[1][j] += x * i32::from(y1[j]);
+            acc[2][j] += x * i32::from(y2[j]);
+            acc[3][j] += x * i32::from(y3[j]);
+        }
+    }
+    std::array::from_fn(|k| {
+        let tail: i32 = q[n..]
+            .iter()
+            .zip(&s[k][n..])
+            .map(|(&x, &y)| i32::from(x) * i32::from(y))
+            .sum();
+        acc[k].iter().sum::<i32>() + tail
+    })
+}
+
+fn dot_i8(q: &[i8], s: &[i8]) -> i32 {
+    q.iter()
+        .zip(s)
+        .map(|(&x, &y)| i32::from(x) * i32::from(y))
+        .sum()
+}
+
+const U: f64 = 1.0 / 16_777_216.0; // 2⁻²⁴
+const TINY: f64 = 8.271806125530277e-25; // 2⁻⁸⁰
+
+/// The largest f32 not above `x`.
+fn round_down(x: f64) -> f32 {
+    let y = x as f32;
+    if f64::from(y) > x {
+        y.next_down()
+    } else {
+        y
+    }
+}
+
+/// The compact path; `None` when the query is outside the range the argument covers (the caller
+/// then runs the f32 path). `sentence_dist` receives each sentence's lower bound `L_s` (rounded
+/// down; −∞ for f32-only sentences).
+#[allow(clippy::too_many_arguments)]
+fn compact_min(
+    data: &MatchData,
+    compact: &CompactTextParts,
+    query: &[f32],
+    query_norm: f32,
+    eligible: &impl Fn(usize) -> bool,
+    sentence_dist: &mut [f32],
+    dist: &mut [f32],
+    pos: &mut [u32],
+) -> Option<bool> {
+    let p = data.parts();
+    let d = p.text_dim;
+    if d > MAX_COMPACT_DIM {
+        return None;
+    }
+    let qn = query
+        .iter()
+        .map(|&x| f64::from(x) * f64::from(x))
+        .sum::<f64>()
+        .sqrt();
+    if !((1.0 / MAX_NORM..=MAX_NORM).contains(&qn)) {
+        return None;
+    }
+    // The query's codes, on the stack.
+    let mut buf = [0i8; MAX_COMPACT_DIM];
+    let qc = &mut buf[..d];
+    let max = query.iter().fold(0f64, |m, &x| m.max(f64::from(x).abs()));
+    let sigma = max / 127.0;
+    let mut rr = 0f64;
+    for (c, &x) in qc.iter_mut().zip(query) {
+        let x = f64::from(x);
+        *c = (x / sigma).round().clamp(-127.0, 127.0) as i8;
+        let r = x - sigma * f64::from(*c);
+        rr += r * r;
+    }
+    let qc = &*qc;
+    // ‖ρ‖ / ‖q‖, rounded up; γ_{d+22}.
+    let t = rr.sqrt() * (1.0 + 1e-9) / (qn * (1.0 - 1e-9));
+    let k = (d + 22) as f64;
+    let gamma = k * U / (1.0 - k * U);
+    let scale = sigma / qn;
+
+    // First pass: L_s = a_s − e_s from the codes, four sentences at a time; e_max = max e_s.
+    let mut e_max = 0f64;
+    let mut lower = |i: i32, s: usize| -> f32 {
+        let (r, n) = (
+            f64::from(compact.residual_norms[s]),
+            f64::from(compact.norms[s]),
+        );
+        let sigma_s = compact.scales[s];
+        if sigma_s.is_nan() || !(n <= MAX_NORM && r <= MAX_NORM) {
+            return f32::NEG_INFINITY;
+        }
+        let a = 1.0 - scale * f64::from(sigma_s) * f64::from(i);
+        // Quantisation (Cauchy–Schwarz), the f32 path's rounding, the f64 evaluation of a_s.
+        let e = r
+            + t * (n + r)
+            + 8.0 * gamma * n
+            + 2.0 * U * (1.0 + 2.0 * n)
+            + TINY
+            + 1e-12 * (1.0 + a.abs() + (1.0 + t) * (n + r));
+        e_max = e_max.max(e);
+        round_down(a - e)
+    };
+    #[cfg(target_arch = "x86_64")]
+    let avx2 = std::arch::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    let avx2 = false;
+    let mut rows = compact.codes.chunks_exact(4 * d);
+    let mut outs = sentence_dist.chunks_exact_mut(4);
+    for (b, (block, o)) in (&mut rows).zip(&mut outs).enumerate() {
+        let (s0, rest) = block.split_at(d);
+        let (s1, rest) = rest.split_at(d);
+        let (s2, s3) = rest.split_at(d);
+        let x = dot4_i8_dispatch(avx2, qc, [s0, s1, s2, s3]);
+        for (j, (o, x)) in o.iter_mut().zip(x).enumerate() {
+            *o = lower(x, 4 * b + j);
+        }
+    }
+    let done = sentence_dist.len() / 4 * 4;
+    for (j, s) in rows.remainder().chunks_exact(d).enumerate() {
+        sentence_dist[done + j] = lower(dot_i8(qc, s), done + j);
+    }
+
+    // Per code the smallest finite L_s; then U*_c = that + 2 e_max (≥ U_s of that sentence,
+    // hence ≥ f*_c), rounded up.
+    dist.fill(f32::INFINITY);
+    pos.fill(NO_POSITION);
+    for (position, (&code, &sentence)) in p.codes.iter().zip(p.sentences).enumerate() {
+        if sentence == NO_SENTENCE || !eligible(position) {
+            continue;
+        }
+        let l = sentence_dist[sentence as usize];
+        let slot = &mut dist[code as usize];
+        if l < *slot && l > f32::NEG_INFINITY {
+            *slot = l;
+        }
+    }
+    for x in dist.iter_mut() {
+        if x.is_finite() {
+            let l = f64::from(*x);
+            *x = round_up(l + 2.0 * e_max + 4.0 * U * (1.0 + l.abs()));
+        }
+    }
+
+    // Exact re-scoring of the positions that may still reach the minimum. `dist[c]` holds U*_c
+    // until the code has an exact distance (`pos[c]` set), then the smallest exact distance.
+    let mut any = false;
+    for (position, (&code, &sentence)) in p.codes.iter().zip(p.sentences).enumerate() {
+        if sentence == NO_SENTENCE || !eligible(position) {
+            continue;
+        }
+        let s = sentence as usize;
+        let code = code as usize;
+        // Neither is NaN: L_s is −∞ or finite, `dist` holds U*_c, ∞ or a distance that won `<`.
+        if sentence_dist[s] > dist[code] {
+            continue;
+        }
+        let x = 1.0 - dot(query, &p.sentence_embeddings[s * d..(s + 1) * d]) / query_norm;
+        let best = if pos[code] == NO_POSITION {
+            f32::INFINITY
+        } else {
+            dist[code]
+        };
+        if x < best {
+            dist[code] = x;
+            pos[code] = position as u32;
+            any = true;
+        }
+    }
+    for (x, &p) in dist.iter_mut().zip(pos.iter()) {
+        if p == NO_POSITION {
+            *x = f32::INFINITY;
+        }
+    }
+    Some(any)
 }
