@@ -123,6 +123,21 @@ fn round_trip_gives_the_same_parts_borrowed_in_place() {
     }
 }
 
+#[test]
+fn bytes_in_memory_load_like_the_file() {
+    let (_dir, path, c) = written(true);
+    let bytes = std::fs::read(&path).expect("read");
+    // Deliberately misaligned source bytes: the loader copies them into aligned memory.
+    let mut shifted = vec![0u8; 1];
+    shifted.extend_from_slice(&bytes);
+    let db = Database::from_bytes("embedded", &shifted[1..]).expect("from bytes");
+    same(&db.parts(), &c.parts());
+    let mut bad = bytes.clone();
+    bad[bytes.len() / 2] ^= 4;
+    assert!(Database::from_bytes("embedded", &bad).is_err());
+    assert!(Database::from_bytes("embedded", &bytes[..bytes.len() - 1]).is_err());
+}
+
 fn refused(bytes: &[u8]) -> qpgesture::Error {
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("bad.qpdb");

@@ -1,6 +1,7 @@
 //! Opening a database file: memory-mapped, checked once, handing out [`MatchParts`] that borrow
 //! the map in place (no copy; a 4-hour database opens in well under a second, the checksum pass
-//! being the main cost).
+//! being the main cost). [`Database::from_bytes`] does the same from bytes in memory (one copy,
+//! into aligned words), for a database embedded in the binary.
 
 use super::format::{cast, parse, Plain, SectionEntry};
 use super::header::{Header, FORMAT_NAME};
@@ -34,11 +35,40 @@ struct Spans {
     joint_heights: Span,
 }
 
+/// The bytes of an open database: a read-only memory map, or an aligned copy in memory (for a
+/// database that comes as bytes, such as one embedded in the binary).
+#[derive(Debug)]
+enum Storage {
+    Map(memmap2::Mmap),
+    /// The file's bytes in u32 words (so 4-byte aligned), `len` bytes of them used.
+    Owned {
+        words: Vec<u32>,
+        len: usize,
+    },
+}
+
+impl Storage {
+    fn bytes(&self) -> &[u8] {
+        match self {
+            Storage::Map(m) => m,
+            Storage::Owned { words, len } => {
+                // SAFETY: any initialised memory may be read as bytes (alignment 1), and
+                // `len <= 4 · words.len()` by construction in `from_bytes`; the slice borrows
+                // `words`.
+                let all = unsafe {
+                    std::slice::from_raw_parts(words.as_ptr().cast::<u8>(), words.len() * 4)
+                };
+                &all[..(*len).min(all.len())]
+            }
+        }
+    }
+}
+
 /// An open database.
 #[derive(Debug)]
 pub struct Database {
     path: PathBuf,
-    map: memmap2::Mmap,
+    map: Storage,
     header: Header,
     spans: Spans,
 }
@@ -60,8 +90,28 @@ impl Database {
         // (through a temporary file renamed into place), never modified in place, which is
         // what this relies on.
         let map = unsafe { memmap2::Mmap::map(&file) }.map_err(|e| Error::io(path, e))?;
+        Database::from_storage(path, Storage::Map(map))
+    }
+
+    /// A database from its bytes (copied once into aligned memory); `name` stands for the path
+    /// in messages. The same checks as [`open`](Self::open).
+    pub fn from_bytes(name: impl AsRef<Path>, bytes: &[u8]) -> Result<Database> {
+        let mut words = vec![0u32; bytes.len().div_ceil(4)];
+        for (w, chunk) in words.iter_mut().zip(bytes.chunks(4)) {
+            let mut b = [0u8; 4];
+            b[..chunk.len()].copy_from_slice(chunk);
+            *w = u32::from_ne_bytes(b);
+        }
+        let storage = Storage::Owned {
+            words,
+            len: bytes.len(),
+        };
+        Database::from_storage(name.as_ref(), storage)
+    }
+
+    fn from_storage(path: &Path, map: Storage) -> Result<Database> {
         let what = path.display().to_string();
-        let header = parse(&what, &map)?;
+        let header = parse(&what, map.bytes())?;
         if header.format != FORMAT_NAME {
             return Err(Error::mismatch(
                 &what,
@@ -102,7 +152,7 @@ impl Database {
 
     /// The size of the file in bytes.
     pub fn file_size(&self) -> usize {
-        self.map.len()
+        self.map.bytes().len()
     }
 
     /// The matcher's view, borrowed from the map.
@@ -174,6 +224,7 @@ impl Database {
     fn slice<T: Plain>(&self, span: &Span) -> Result<&[T]> {
         let bytes = self
             .map
+            .bytes()
             .get(span.0.clone())
             .ok_or_else(|| Error::Internal("section outside the map".into()))?;
         cast(bytes)
