@@ -3,9 +3,8 @@
 //!
 //! # The f32 path
 //!
-//! `f_s = 1 − dot(q, s) / norm(q)` in f32 for every deduplicated sentence, four sentences per
-//! pass over the query ([`dot4`], bit for bit [`dot`]), then the per-code minimum over the
-//! positions in order with `<` (the first position wins a tie).
+//! `f_s = 1 − dot(q, s) / norm(q)` in f32 for every deduplicated sentence, then the per-code
+//! minimum over the positions in order with `<` (the first position wins a tie).
 //!
 //! # The compact path, and why it gives the same result
 //!
@@ -79,7 +78,15 @@ pub(crate) fn text_min(
         }
     }
     // Sentences are L2-normalised, so their norms are left out.
-    f32_distances(p.sentence_embeddings, d, query, query_norm, sentence_dist);
+    // One sentence at a time: four per pass over the query measured no faster (the pass is
+    // bound by memory, 1.5 KB per sentence).
+    for (s, out) in p
+        .sentence_embeddings
+        .chunks_exact(d)
+        .zip(sentence_dist.iter_mut())
+    {
+        *out = 1.0 - dot(query, s) / query_norm;
+    }
     dist.fill(f32::INFINITY);
     pos.fill(NO_POSITION);
     let mut any = false;
@@ -96,49 +103,6 @@ pub(crate) fn text_min(
         }
     }
     Ok(any)
-}
-
-/// `1 − q·s / |q|` for every sentence, four at a time.
-fn f32_distances(embeddings: &[f32], d: usize, query: &[f32], query_norm: f32, out: &mut [f32]) {
-    let mut rows = embeddings.chunks_exact(4 * d);
-    let mut outs = out.chunks_exact_mut(4);
-    for (block, o) in (&mut rows).zip(&mut outs) {
-        let (s0, rest) = block.split_at(d);
-        let (s1, rest) = rest.split_at(d);
-        let (s2, s3) = rest.split_at(d);
-        let x = dot4(query, [s0, s1, s2, s3]);
-        for (o, x) in o.iter_mut().zip(x) {
-            *o = 1.0 - x / query_norm;
-        }
-    }
-    for (s, o) in rows.remainder().chunks_exact(d).zip(outs.into_remainder()) {
-        *o = 1.0 - dot(query, s) / query_norm;
-    }
-}
-
-/// Four dot products in one pass over `q`, each bit for bit [`dot`]`(q, s[k])` (the same 8
-/// partial sums in the same order, the same tail and the same final sum).
-pub(super) fn dot4(q: &[f32], s: [&[f32]; 4]) -> [f32; 4] {
-    let mut acc = [[0f32; 8]; 4];
-    let n = q.len() / 8 * 8;
-    let lanes = q[..n]
-        .chunks_exact(8)
-        .zip(s[0][..n].chunks_exact(8))
-        .zip(s[1][..n].chunks_exact(8))
-        .zip(s[2][..n].chunks_exact(8))
-        .zip(s[3][..n].chunks_exact(8));
-    for ((((x, y0), y1), y2), y3) in lanes {
-        for j in 0..8 {
-            acc[0][j] += x[j] * y0[j];
-            acc[1][j] += x[j] * y1[j];
-            acc[2][j] += x[j] * y2[j];
-            acc[3][j] += x[j] * y3[j];
-        }
-    }
-    std::array::from_fn(|k| {
-        let tail: f32 = q[n..].iter().zip(&s[k][n..]).map(|(x, y)| x * y).sum();
-        acc[k].iter().sum::<f32>() + tail
-    })
 }
 
 /// [`dot4_i8`] compiled for AVX2, where the CPU has it (the baseline x86-64 target has no
@@ -323,6 +287,7 @@ fn compact_min(
     // Exact re-scoring of the positions that may still reach the minimum. `dist[c]` holds U*_c
     // until the code has an exact distance (`pos[c]` set), then the smallest exact distance.
     let mut any = false;
+    let mut last = (usize::MAX, 0f32);
     for (position, (&code, &sentence)) in p.codes.iter().zip(p.sentences).enumerate() {
         if sentence == NO_SENTENCE || !eligible(position) {
             continue;
@@ -333,7 +298,14 @@ fn compact_min(
         if sentence_dist[s] > dist[code] {
             continue;
         }
-        let x = 1.0 - dot(query, &p.sentence_embeddings[s * d..(s + 1) * d]) / query_norm;
+        // Neighbouring positions mostly share their sentence: score it once for the run.
+        let x = if s == last.0 {
+            last.1
+        } else {
+            let x = 1.0 - dot(query, &p.sentence_embeddings[s * d..(s + 1) * d]) / query_norm;
+            last = (s, x);
+            x
+        };
         let best = if pos[code] == NO_POSITION {
             f32::INFINITY
         } else {

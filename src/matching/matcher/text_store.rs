@@ -178,7 +178,7 @@ mod tests {
     use super::super::audio::dot;
     use super::super::data::{MatchData, MatchParts, NO_SENTENCE};
     use super::super::pose::pose_order_table;
-    use super::super::text::{dot4, text_min};
+    use super::super::text::text_min;
     use super::super::PHASE_DIM;
     use super::CompactText;
     use rand::{Rng, SeedableRng};
@@ -384,20 +384,5 @@ mod tests {
         let mut nan = db;
         nan.embeddings[5] = f32::NAN;
         assert!(nan.data().with_compact_text(good.parts()).is_err());
-    }
-
-    #[test]
-    fn dot4_is_dot_bit_for_bit() {
-        let mut rng = ChaCha8Rng::seed_from_u64(10);
-        for d in [1, 7, 8, 9, 31, 384, 385] {
-            let q: Vec<f32> = (0..d).map(|_| rng.random_range(-1.0f32..1.0)).collect();
-            let s: Vec<Vec<f32>> = (0..4)
-                .map(|_| (0..d).map(|_| rng.random_range(-1.0f32..1.0)).collect())
-                .collect();
-            let four = dot4(&q, [&s[0], &s[1], &s[2], &s[3]]);
-            for k in 0..4 {
-                assert_eq!(four[k].to_bits(), dot(&q, &s[k]).to_bits());
-            }
-        }
     }
 }
