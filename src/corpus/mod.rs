@@ -8,6 +8,7 @@ pub mod export;
 pub mod problem;
 pub mod resample;
 pub mod synth;
+pub mod usable;
 pub mod words;
 
 pub use audio::{read_wav, WavInfo, SAMPLE_RATE};

@@ -15,12 +15,10 @@ mod tensors;
 pub use clips::{clip_ranges, split_times, CLIP_GAP};
 pub use hash::corpus_sha256;
 
-use super::audio::read_wav;
-use super::check::{assess, progress};
-use super::discover::{discover, TakeFiles};
-use super::problem::Problem;
-use super::words::{read_words, Word};
-use crate::motion::bvh;
+use super::check::progress;
+use super::discover::TakeFiles;
+use super::usable::{discover_usable, read_usable, UsableTake};
+use super::words::Word;
 use crate::motion::canonical::CANONICAL_JOINTS;
 use crate::{Error, Result};
 use frames::{standardize, TakeFrames, FPS, FRAME_DIM};
@@ -102,31 +100,14 @@ struct TakeMeta<'a> {
 
 /// Exports the corpus in `dir` to the safetensors file `out`.
 pub fn export(dir: &Path, out: &Path, options: &ExportOptions) -> Result<ExportSummary> {
-    let discovery = discover(dir)?;
-    if let Some(p) = discovery.problems.iter().find(|p| p.is_error()) {
-        return Err(Error::invalid(format!(
-            "{}: {} (run `qpgesture corpus check {}`)",
-            dir.display(),
-            p.message,
-            dir.display()
-        )));
-    }
-    if discovery.takes.is_empty() {
-        return Err(Error::invalid(format!(
-            "no takes (NAME.bvh + NAME.wav) in {}",
-            dir.display()
-        )));
-    }
-    for p in &discovery.problems {
-        tracing::warn!("{}", p.message);
-    }
+    let takes = discover_usable(dir)?;
 
-    let bar = progress(discovery.takes.len(), "exporting");
+    let bar = progress(takes.len(), "exporting");
     let mut exported = Vec::new();
     let mut mirrored = Vec::new();
     let mut sources = Vec::new();
     let mut audio = Vec::new();
-    for (index, files) in discovery.takes.iter().enumerate() {
+    for (index, files) in takes.iter().enumerate() {
         bar.set_message(files.name.clone());
         let Loaded {
             take,
@@ -147,7 +128,7 @@ pub fn export(dir: &Path, out: &Path, options: &ExportOptions) -> Result<ExportS
     bar.finish_and_clear();
     exported.extend(mirrored);
 
-    let corpus_sha256 = corpus_sha256(&discovery.takes)?;
+    let corpus_sha256 = corpus_sha256(&takes)?;
     let (mean, std) = standardize(
         &mut exported
             .iter_mut()
@@ -232,38 +213,11 @@ fn load_take(
     index: usize,
     options: &ExportOptions,
 ) -> Result<Loaded> {
-    let refuse = |problems: &[Problem]| {
-        let list: Vec<String> = problems
-            .iter()
-            .filter(|p| p.is_error())
-            .map(|p| p.message.clone())
-            .collect();
-        Error::invalid(format!(
-            "take {} is unusable: {} (run `qpgesture corpus check {}`)",
-            files.name,
-            list.join("; "),
-            dir.display()
-        ))
-    };
-    let (motion, warnings) = bvh::read(&files.bvh)?;
-    let (samples, info) = read_wav(&files.wav)?;
-    let words = match &files.words {
-        Some(path) => read_words(path)?,
-        None => Vec::new(),
-    };
-    let report = assess(
-        files,
-        Some((&motion, &warnings)),
-        Some(&info),
-        files.words.as_ref().map(|_| words.as_slice()),
-        Vec::new(),
-    );
-    if !report.usable {
-        return Err(refuse(&report.problems));
-    }
-    for p in &report.problems {
-        tracing::warn!("take {}: {}", files.name, p.message);
-    }
+    let UsableTake {
+        motion,
+        samples,
+        words,
+    } = read_usable(dir, files)?;
     let (original, mirrored) = frames::take_frames(&motion, options.mirror)?;
     let mirror = mirrored.map(|frames| Exported {
         name: files.name.clone(),

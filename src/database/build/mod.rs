@@ -24,8 +24,8 @@ mod take;
 
 use super::header::{ClipEntry, Counts, Header, ModelHash, Settings, TakeEntry, FORMAT_NAME};
 use super::write::Contents;
-use crate::corpus::discover;
 use crate::corpus::export::clip_ranges;
+use crate::corpus::usable::discover_usable;
 use crate::matching::matcher::{pose_order_table, CODE_FRAMES, NO_SENTENCE, STEP_CODES};
 use crate::models::{ModelCard, ModelSet, Velocity};
 use crate::motion::{bvh, JointMap, Motion, Standardizer, CANONICAL_JOINTS, FRAME_DIM};
@@ -106,21 +106,7 @@ pub fn build(
     progress: &ProgressBar,
 ) -> Result<Contents> {
     let settings = &options.settings;
-    let discovery = discover(dir)?;
-    if let Some(p) = discovery.problems.iter().find(|p| p.is_error()) {
-        return Err(Error::invalid(format!(
-            "{}: {} (run `qpgesture corpus check {}`)",
-            dir.display(),
-            p.message,
-            dir.display()
-        )));
-    }
-    if discovery.takes.is_empty() {
-        return Err(Error::invalid(format!(
-            "no takes (NAME.bvh + NAME.wav) in {}",
-            dir.display()
-        )));
-    }
+    let takes_found = discover_usable(dir)?;
     let vq = models.vqvae_encoder.params();
     if vq.downsample != CODE_FRAMES {
         return Err(Error::mismatch(
@@ -135,15 +121,15 @@ pub fn build(
         mean: vq.mean.clone(),
         std: vq.std.clone(),
     };
-    progress.set_length(discovery.takes.len() as u64);
+    progress.set_length(takes_found.len() as u64);
 
     let mut b = Builder::default();
     let mut takes = Vec::new();
     let mut skeleton = None;
     let mut mean = mean::MeanPose::default();
-    for files in &discovery.takes {
+    for files in &takes_found {
         progress.set_message(files.name.clone());
-        let take = take::read(files, &models.audio, settings.mirror)?;
+        let take = take::read(dir, files, &models.audio, settings.mirror)?;
         for v in &take.variants {
             match &skeleton {
                 None => skeleton = Some(v.motion.skeleton.clone()),

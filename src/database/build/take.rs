@@ -1,12 +1,13 @@
 //! One take read for the database: 60 fps features and velocity (and the mirrored copy's), the
 //! audio tokens folded into symbols, the words.
 
-use crate::corpus::check::assess;
-use crate::corpus::{read_wav, read_words, TakeFiles, Word};
+use crate::corpus::usable::{read_usable, UsableTake};
+use crate::corpus::{TakeFiles, Word};
 use crate::models::AudioQuantizer;
-use crate::motion::{bvh, features, mirror, resample, rotational_velocity, Frame, JointMap};
+use crate::motion::{features, mirror, resample, rotational_velocity, Frame, JointMap};
 use crate::motion::{Motion, Skeleton};
 use crate::{Error, Result};
+use std::path::Path;
 
 /// One variant of a take: the original or its mirror image.
 pub struct Variant {
@@ -28,36 +29,17 @@ pub struct Take {
 
 /// Reads one take, refusing it (naming its problems) when `corpus check` would find it unusable,
 /// as the export does.
-pub fn read(files: &TakeFiles, audio: &AudioQuantizer, with_mirror: bool) -> Result<Take> {
-    let (motion, warnings) = bvh::read(&files.bvh)?;
-    let (samples, info) = read_wav(&files.wav)?;
-    let words = match &files.words {
-        Some(path) => read_words(path)?,
-        None => Vec::new(),
-    };
-    let report = assess(
-        files,
-        Some((&motion, &warnings)),
-        Some(&info),
-        files.words.as_ref().map(|_| words.as_slice()),
-        Vec::new(),
-    );
-    if !report.usable {
-        let list: Vec<String> = report
-            .problems
-            .iter()
-            .filter(|p| p.is_error())
-            .map(|p| p.message.clone())
-            .collect();
-        return Err(Error::invalid(format!(
-            "take {} is unusable: {} (run `qpgesture corpus check`)",
-            files.name,
-            list.join("; ")
-        )));
-    }
-    for p in &report.problems {
-        tracing::warn!("take {}: {}", files.name, p.message);
-    }
+pub fn read(
+    dir: &Path,
+    files: &TakeFiles,
+    audio: &AudioQuantizer,
+    with_mirror: bool,
+) -> Result<Take> {
+    let UsableTake {
+        motion,
+        samples,
+        words,
+    } = read_usable(dir, files)?;
     let at60 = resample(&motion, 60.0);
     let mut variants = vec![variant(at60, false)?];
     if with_mirror {
