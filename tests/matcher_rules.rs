@@ -5,40 +5,9 @@ use qpgesture::matching::matcher::{
     MatchParts, Matcher, Modality, ModalityWeights, State, StepChoice, StepInput, NO_SENTENCE,
     PHASE_DIM, STEP_FRAMES,
 };
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
-/// Counts this thread's allocations, so that a test can check that a step makes none.
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn count_allocation() {
-    let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count_allocation();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        count_allocation();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count_allocation();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static ALLOCATOR: Counting = Counting;
+mod counting_alloc;
+use counting_alloc::allocations;
 
 const W: usize = 3;
 const TEXT_DIM: usize = 4;
@@ -844,7 +813,7 @@ fn a_step_allocates_nothing() {
         state: &st,
     };
     m.step(&data, &input, &variants[0]).unwrap();
-    let before = ALLOCATIONS.with(|n| n.get());
+    let before = allocations();
     for i in 0..40 {
         let controls = &variants[i % variants.len()];
         let text = if i % 3 == 0 { None } else { Some(&context[..]) };
@@ -857,7 +826,7 @@ fn a_step_allocates_nothing() {
         let choice = m.step(&data, &input, controls).unwrap();
         st = st.advance(&data, &choice).unwrap();
     }
-    let after = ALLOCATIONS.with(|n| n.get());
+    let after = allocations();
     assert_eq!(after - before, 0, "allocations during 40 steps");
     assert_eq!(m.scratch_capacity(), capacity);
 }
@@ -979,4 +948,11 @@ fn the_mismatched_baseline_plays_seeded_random_segments() {
         positions.insert(choice.position);
     }
     assert!(positions.len() > 2, "positions {positions:?}");
+}
+
+#[test]
+fn the_allocation_counter_counts() {
+    let before = allocations();
+    let v = std::hint::black_box(vec![1u8; 64]);
+    assert!(allocations() > before, "a Vec of {} bytes was not counted", v.len());
 }

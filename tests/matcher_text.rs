@@ -8,39 +8,9 @@ use qpgesture::matching::matcher::{
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn count_allocation() {
-    let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count_allocation();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        count_allocation();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count_allocation();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static ALLOCATOR: Counting = Counting;
+mod counting_alloc;
+use counting_alloc::allocations;
 
 const W: usize = 9;
 const D: usize = 384;
@@ -264,11 +234,11 @@ fn a_compact_step_allocates_nothing() {
         state: &states[i],
     };
     m.step(&fast, &input(0), &controls).unwrap();
-    let before = ALLOCATIONS.with(|n| n.get());
+    let before = allocations();
     for i in 0..20 {
         m.step(&fast, &input(i), &controls).unwrap();
     }
-    let after = ALLOCATIONS.with(|n| n.get());
+    let after = allocations();
     assert_eq!(after - before, 0, "allocations during 20 steps");
     assert_eq!(m.scratch_capacity(), capacity);
 }
