@@ -133,13 +133,8 @@ def build_features():
 
 
 def build_quantizer(mean: np.ndarray, std: np.ndarray, codebooks):
-    g = og.Graph()
-    x, t = _front_end(g)
-    x = og.standardize(g, x, mean, std)
-    tok = og.pq_argmin(g, x, codebooks, SPLITS)
-    g.rename_output(og.slice_axis(g, tok, 0, t, axis=1), "tokens")
-    return g.model([og.waveform_input()], [og.tokens_output(len(SPLITS))], "mel_pq",
-                   doc=__doc__ or "")
+    return og.pq_quantizer_model(_front_end, mean, std, codebooks, SPLITS, "mel_pq",
+                                 doc=__doc__ or "")
 
 
 def _runner(model):

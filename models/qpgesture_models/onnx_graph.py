@@ -167,6 +167,19 @@ def pq_argmin(g: Graph, x: str, codebooks: Sequence[np.ndarray],
     return outs[0] if len(outs) == 1 else g.op("Concat", *outs, axis=2)
 
 
+def pq_quantizer_model(front_end, mean: np.ndarray, std: np.ndarray,
+                       codebooks: Sequence[np.ndarray], splits: Sequence[tuple[int, int]],
+                       name: str, doc: str = "") -> onnx.ModelProto:
+    """The `audio_quantizer` graph shared by mel-pq and oww-kmeans: `front_end(g) -> (x, t)`
+    gives the features [1, T', D] and the token count `t`; they are standardised,
+    product-quantized and cut to `t` tokens."""
+    g = Graph()
+    x, t = front_end(g)
+    tok = pq_argmin(g, standardize(g, x, mean, std), codebooks, splits)
+    g.rename_output(slice_axis(g, tok, 0, t, axis=1), "tokens")
+    return g.model([waveform_input()], [tokens_output(len(splits))], name, doc=doc)
+
+
 def numpy_pq(x: np.ndarray, codebooks: Sequence[np.ndarray],
              splits: Sequence[tuple[int, int]]) -> tuple[np.ndarray, np.ndarray]:
     """Reference of `pq_argmin` in float64 on x [T, D]: tokens [T, G] and the squared distance
