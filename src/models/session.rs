@@ -17,6 +17,8 @@ use std::sync::Mutex;
 
 pub struct Model {
     card: ModelCard,
+    /// The card's label for error messages, made once rather than on every run.
+    what: String,
     session: Mutex<ort::session::Session>,
 }
 
@@ -69,6 +71,7 @@ impl Model {
         )?;
         Ok(Model {
             card,
+            what,
             session: Mutex::new(session),
         })
     }
@@ -80,7 +83,7 @@ impl Model {
     /// Run the model. Every card input must be given once, with the card's dtype, rank and fixed
     /// axes; the outputs are the card's, checked the same way.
     pub fn run(&self, inputs: Vec<(&str, Tensor)>) -> Result<Outputs> {
-        let what = self.card.label();
+        let what = self.what.as_str();
         let card = &self.card.card;
         for spec in &card.inputs {
             let n = inputs.iter().filter(|(name, _)| *name == spec.name).count();
@@ -96,7 +99,7 @@ impl Model {
             let spec = card.input(name).ok_or_else(|| {
                 Error::invalid(format!("{what}: the model has no input `{name}`"))
             })?;
-            check_shape(&what, "input", spec, tensor.dtype(), &tensor.shape)
+            check_shape(what, "input", spec, tensor.dtype(), &tensor.shape)
                 .map_err(|e| Error::invalid(e.to_string()))?;
             let ort_err = |e: ort::Error| Error::Internal(format!("{what}: input `{name}`: {e}"));
             let value: ort::session::SessionInputValue<'_> = match tensor.data {
@@ -120,10 +123,9 @@ impl Model {
         let mut result = Vec::with_capacity(card.outputs.len());
         for spec in &card.outputs {
             let value = outputs.get(&spec.name).ok_or_else(|| {
-                Error::mismatch(&what, format!("the run gave no output `{}`", spec.name))
+                Error::mismatch(what, format!("the run gave no output `{}`", spec.name))
             })?;
-            let bad =
-                |e: ort::Error| Error::mismatch(&what, format!("output `{}`: {e}", spec.name));
+            let bad = |e: ort::Error| Error::mismatch(what, format!("output `{}`: {e}", spec.name));
             let tensor = match spec.dtype {
                 DType::Float32 => {
                     let (shape, data) = value.try_extract_tensor::<f32>().map_err(bad)?;
@@ -140,7 +142,7 @@ impl Model {
                     }
                 }
             };
-            check_shape(&what, "output", spec, tensor.dtype(), &tensor.shape)?;
+            check_shape(what, "output", spec, tensor.dtype(), &tensor.shape)?;
             result.push((spec.name.clone(), tensor));
         }
         Ok(Outputs(result))
