@@ -120,7 +120,7 @@ def train(tensors_path, out, config="small", epochs=None, seed=1, resume=False, 
             stopped_early = True
             break
     if state is None:
-        raise SystemExit("nothing to do: epochs is 0")
+        raise SystemExit(f"nothing to do: {ckpt_path} already has {start} of {cfg.epochs} epochs")
     m = summary(history)
     m["stopped_early"] = stopped_early
     return m
