@@ -954,5 +954,9 @@ fn the_mismatched_baseline_plays_seeded_random_segments() {
 fn the_allocation_counter_counts() {
     let before = allocations();
     let v = std::hint::black_box(vec![1u8; 64]);
-    assert!(allocations() > before, "a Vec of {} bytes was not counted", v.len());
+    assert!(
+        allocations() > before,
+        "a Vec of {} bytes was not counted",
+        v.len()
+    );
 }
