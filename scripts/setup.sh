@@ -66,5 +66,24 @@ fi
 
 step "Release build"
 (cd "$repo" && cargo build --release --quiet)
+
+step "Default database (synthetic speaker) in models/default/"
+# Built deterministically: synthetic speaker seed 1, 24 minutes, with mirrored copies, through
+# build-db with the default models. Cached by what it depends on: the models' cards and the
+# sources of the synthetic speaker, the motion code and the database builder.
+db_key="$( (cd "$repo" && cat models/default/*.json Cargo.lock \
+  $(find src/corpus src/motion src/database src/models src/audio_features -name '*.rs' 2>/dev/null | sort)) \
+  | sha256sum | cut -c1-12)"
+db_cache="$cache/default-db-$db_key.qpgdb"
+if [ ! -f "$db_cache" ]; then
+  work="$(mktemp -d)"
+  "$repo/target/release/qpgesture" synth-corpus --out "$work/synth" --minutes 24 --seed 1
+  "$repo/target/release/qpgesture" build-db --corpus "$work/synth" --mirror --out "$work/db.qpgdb"
+  mv "$work/db.qpgdb" "$db_cache"
+  rm -rf "$work"
+else
+  echo "using $db_cache"
+fi
+cp "$db_cache" "$repo/models/default/synthetic.qpgdb"
 echo
 echo "Setup complete. Try: cargo run --release -- models check"

@@ -6,6 +6,7 @@
 pub mod cli;
 pub mod corpus;
 pub mod database;
+pub mod engine;
 pub mod error;
 pub mod matching;
 pub mod models;

@@ -1,7 +1,9 @@
 //! The command line: a thin adapter that parses flags and calls the core.
 
+mod controls;
 mod corpus;
 mod db;
+mod generate;
 mod models;
 mod synth;
 
@@ -35,6 +37,8 @@ pub enum Command {
     BuildDb(db::BuildDbArgs),
     /// Inspect motion databases.
     Db(db::DbArgs),
+    /// Generate gestures for a WAV (and its words) into a BVH file.
+    Generate(generate::GenerateArgs),
 }
 
 pub fn init_tracing(verbose: u8) {
@@ -60,6 +64,7 @@ pub fn run(cli: Cli) -> crate::Result<ExitCode> {
         Command::Models(args) => models::run(args),
         Command::BuildDb(args) => db::run_build(args),
         Command::Db(args) => db::run_db(args),
+        Command::Generate(args) => generate::run(args),
     }
 }
 

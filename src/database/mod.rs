@@ -9,6 +9,7 @@
 //! - [`build`]: the pipeline from a corpus folder and a model set to [`Contents`].
 
 pub mod build;
+pub mod default;
 pub mod format;
 pub mod header;
 pub mod info;
@@ -16,6 +17,7 @@ pub mod load;
 pub mod write;
 
 pub use build::{build, BuildOptions, BuildSummary};
+pub use default::default_path;
 pub use header::{ClipEntry, Counts, Header, ModelHash, Settings, TakeEntry};
 pub use load::Database;
 pub use write::{write, Contents};

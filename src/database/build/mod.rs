@@ -19,7 +19,7 @@
 
 mod codes;
 mod mean;
-mod sampling;
+pub(crate) mod sampling;
 mod take;
 
 use super::header::{ClipEntry, Counts, Header, ModelHash, Settings, TakeEntry, FORMAT_NAME};

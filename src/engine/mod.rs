@@ -1,0 +1,28 @@
+//! The step engine (DESIGN.md §6–§7): speech in, gesture steps and frames out, incrementally.
+//!
+//! - [`plan`]: which tokens and words each step matches, and when a step is ready.
+//! - [`generator`]: the matcher driven step after step, its state carried along.
+//! - [`text`]: context sentences to embeddings.
+//! - [`frames`]: the chosen codes to frames through the VQ-VAE decoder, chunk by chunk.
+//! - [`motion`]: frames to a BVH motion on the database's skeleton.
+//! - [`offline`]: a whole utterance through all of the above (`qpgesture generate`).
+//! - [`record`]: the codes JSON.
+//!
+//! Offline generation and a stream use the same parts in the same order, so for the same audio,
+//! words and seed they give the same codes and frames.
+
+pub mod frames;
+pub mod generator;
+pub mod motion;
+pub mod offline;
+pub mod plan;
+pub mod record;
+pub mod text;
+
+pub use frames::{FrameDecoder, DEFAULT_LOOKAHEAD_CODES};
+pub use generator::{Generator, StepRecord};
+pub use motion::{destandardize, motion_of};
+pub use offline::{generate, Generation, OfflineConfig, Speech};
+pub use plan::{frames_for, PlanConfig, PlannedStep, StepPlanner};
+pub use record::StepJson;
+pub use text::{unit, ContextEmbedder};
