@@ -16,7 +16,7 @@ pub enum ErrorKind {
     Mismatch,
     /// A needed runtime part (ONNX Runtime, espeak-ng) is missing or failed.
     Unavailable,
-    /// Reading or writing failed.
+    /// Reading or writing failed (a file that does not exist is [`ErrorKind::NotFound`]).
     Io,
     /// A bug or an impossible state.
     Internal,
@@ -54,6 +54,10 @@ pub enum Error {
 impl Error {
     pub fn kind(&self) -> ErrorKind {
         match self {
+            // A file that is not there is the caller's to fix, as a missing model or take is.
+            Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+                ErrorKind::NotFound
+            }
             Error::Io { .. } => ErrorKind::Io,
             Error::Parse { .. } | Error::InvalidInput(_) => ErrorKind::InvalidInput,
             Error::NotFound(_) => ErrorKind::NotFound,
