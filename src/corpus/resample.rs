@@ -17,50 +17,125 @@ const CHUNK: usize = 4096;
 
 /// Resamples mono `samples` from `from` Hz to `to` Hz.
 pub fn resample(samples: &[f32], from: u32, to: u32) -> Result<Vec<f32>> {
-    if from == 0 || to == 0 {
-        return Err(Error::invalid(format!(
-            "cannot resample from {from} Hz to {to} Hz"
-        )));
-    }
-    if from == to {
-        return Ok(samples.to_vec());
-    }
-    let want = (samples.len() as f64 * to as f64 / from as f64).round() as usize;
-    let g = gcd(from, to) as usize;
-    let (p, q) = (from as usize / g, to as usize / g);
-    let (lead_in, skip) = (p - 1, q - 1);
-
-    let params = SincInterpolationParameters {
-        sinc_len: 256,
-        f_cutoff: 0.95,
-        oversampling_factor: 256,
-        interpolation: SincInterpolationType::Cubic,
-        window: WindowFunction::BlackmanHarris2,
-    };
-    let mut resampler = SincFixedIn::<f32>::new(to as f64 / from as f64, 1.0, params, CHUNK, 1)
-        .map_err(|e| Error::Internal(format!("resampler: {e}")))?;
-
-    let mut out = Vec::with_capacity(skip + want + CHUNK);
-    let mut chunk = vec![0f32; CHUNK];
-    let mut fed = 0usize; // input positions fed so far, lead-in included
-    while out.len() < skip + want {
-        for (k, slot) in chunk.iter_mut().enumerate() {
-            let i = fed + k;
-            *slot = if i >= lead_in {
-                samples.get(i - lead_in).copied().unwrap_or(0.0)
-            } else {
-                0.0
-            };
-        }
-        fed += CHUNK;
-        let block = resampler
-            .process(&[&chunk], None)
-            .map_err(|e| Error::Internal(format!("resampler: {e}")))?;
-        out.extend_from_slice(&block[0]);
-    }
-    out.drain(..skip);
-    out.truncate(want);
+    let mut r = StreamResampler::new(from, to)?;
+    let mut out = r.push(samples)?;
+    out.extend(r.finish()?);
     Ok(out)
+}
+
+/// [`resample`] fed in pieces: the input is cut into fixed blocks whatever the pieces, so the
+/// output is exactly the batch output however the signal arrives.
+pub struct StreamResampler {
+    from: u32,
+    to: u32,
+    /// `None` when the rates are equal (a copy).
+    inner: Option<Box<SincFixedIn<f32>>>,
+    /// Input not yet processed, lead-in zeros included.
+    pending: Vec<f32>,
+    /// Input samples received.
+    received: u64,
+    /// Outputs still to drop at the start (the alignment), and outputs given so far.
+    skip: usize,
+    given: u64,
+}
+
+impl std::fmt::Debug for StreamResampler {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("StreamResampler")
+            .field("from", &self.from)
+            .field("to", &self.to)
+            .field("received", &self.received)
+            .finish()
+    }
+}
+
+impl StreamResampler {
+    pub fn new(from: u32, to: u32) -> Result<StreamResampler> {
+        if from == 0 || to == 0 {
+            return Err(Error::invalid(format!(
+                "cannot resample from {from} Hz to {to} Hz"
+            )));
+        }
+        let g = gcd(from, to) as usize;
+        let (p, q) = (from as usize / g, to as usize / g);
+        let inner = if from == to {
+            None
+        } else {
+            let params = SincInterpolationParameters {
+                sinc_len: 256,
+                f_cutoff: 0.95,
+                oversampling_factor: 256,
+                interpolation: SincInterpolationType::Cubic,
+                window: WindowFunction::BlackmanHarris2,
+            };
+            let r = SincFixedIn::<f32>::new(to as f64 / from as f64, 1.0, params, CHUNK, 1)
+                .map_err(|e| Error::Internal(format!("resampler: {e}")))?;
+            Some(Box::new(r))
+        };
+        Ok(StreamResampler {
+            from,
+            to,
+            inner,
+            pending: vec![0.0; p - 1],
+            received: 0,
+            skip: q - 1,
+            given: 0,
+        })
+    }
+
+    /// Output samples the whole input gives: `round(N · to / from)`.
+    fn wanted(&self) -> u64 {
+        (self.received as f64 * self.to as f64 / self.from as f64).round() as u64
+    }
+
+    /// Adds input; returns the output samples that became final.
+    pub fn push(&mut self, samples: &[f32]) -> Result<Vec<f32>> {
+        self.received += samples.len() as u64;
+        if self.inner.is_none() {
+            self.given += samples.len() as u64;
+            return Ok(samples.to_vec());
+        }
+        self.pending.extend_from_slice(samples);
+        let mut out = Vec::new();
+        while self.pending.len() >= CHUNK {
+            self.process_block(&mut out)?;
+        }
+        Ok(out)
+    }
+
+    /// Ends the input: returns the rest of the output, padding the signal with silence.
+    pub fn finish(&mut self) -> Result<Vec<f32>> {
+        let mut out = Vec::new();
+        if self.inner.is_none() {
+            return Ok(out);
+        }
+        let wanted = self.wanted();
+        while self.given < wanted {
+            self.pending.resize(self.pending.len().max(CHUNK), 0.0);
+            self.process_block(&mut out)?;
+        }
+        let extra = (self.given - wanted) as usize;
+        out.truncate(out.len().saturating_sub(extra));
+        self.given = wanted;
+        Ok(out)
+    }
+
+    fn process_block(&mut self, out: &mut Vec<f32>) -> Result<()> {
+        let Some(r) = self.inner.as_mut() else {
+            return Ok(());
+        };
+        let block = r
+            .process(&[&self.pending[..CHUNK]], None)
+            .map_err(|e| Error::Internal(format!("resampler: {e}")))?;
+        self.pending.drain(..CHUNK);
+        let mut produced: &[f32] = &block[0];
+        let dropped = self.skip.min(produced.len());
+        produced = &produced[dropped..];
+        self.skip -= dropped;
+        out.extend_from_slice(produced);
+        self.given += produced.len() as u64;
+        Ok(())
+    }
 }
 
 fn gcd(a: u32, b: u32) -> u32 {
@@ -106,6 +181,25 @@ mod tests {
                 .map(|(a, b)| (a - b).abs())
                 .fold(0f32, f32::max);
             assert!(worst < 5e-3, "{from} Hz: max error {worst}");
+        }
+    }
+
+    #[test]
+    fn pieces_give_the_batch_output() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for from in [8000, 22050, 44100, 48000] {
+            let x = sine(300.0, from, 30_000);
+            let whole = resample(&x, from, 16000).unwrap();
+            let mut r = StreamResampler::new(from, 16000).unwrap();
+            let (mut out, mut i) = (Vec::new(), 0);
+            while i < x.len() {
+                let n = rng.random_range(1..9000).min(x.len() - i);
+                out.extend(r.push(&x[i..i + n]).unwrap());
+                i += n;
+            }
+            out.extend(r.finish().unwrap());
+            assert_eq!(out, whole, "{from} Hz");
         }
     }
 
