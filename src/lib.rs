@@ -11,5 +11,6 @@ pub mod error;
 pub mod matching;
 pub mod models;
 pub mod motion;
+pub mod server;
 
 pub use error::{Error, ErrorKind, Result};
