@@ -3,6 +3,7 @@
 //! The core (motion, corpus, models, and later the database, matcher and stream session) knows
 //! nothing of its front ends; `cli` is a thin adapter over it.
 
+pub mod audio_features;
 pub mod cli;
 pub mod corpus;
 pub mod database;

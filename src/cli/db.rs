@@ -1,5 +1,6 @@
 //! `qpgesture build-db` and `qpgesture db info`: thin adapters over [`crate::database`].
 
+use crate::audio_features::AudioFeatureSettings;
 use crate::database::{self, BuildOptions, BuildSummary, Database, Settings};
 use crate::models::{default_dir, ModelSet, SessionConfig};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -21,6 +22,11 @@ pub struct BuildDbArgs {
     /// Add the left/right mirror image of every take.
     #[arg(long)]
     pub mirror: bool,
+    /// Add per-position log-mel audio features, for the cosine audio ablation. They cost
+    /// 24 bands × 9 window times × 4 bytes = 864 bytes per position: about 93 MB per 4 hours of
+    /// takes (twice that with --mirror).
+    #[arg(long)]
+    pub audio_features: bool,
     /// Threads inside each model session.
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
@@ -51,6 +57,7 @@ pub fn run_build(args: BuildDbArgs) -> crate::Result<ExitCode> {
     let options = BuildOptions {
         settings: Settings {
             mirror: args.mirror,
+            audio_features: args.audio_features.then(AudioFeatureSettings::default),
             ..Settings::default()
         },
     };

@@ -1,6 +1,7 @@
 //! The JSON header of a database file: what the sections mean and where they lie.
 
 use super::format::SectionEntry;
+use crate::audio_features::AudioFeatureSettings;
 use serde::{Deserialize, Serialize};
 
 /// The `format` value of every header.
@@ -22,6 +23,10 @@ pub struct Settings {
     pub clip_gap: f64,
     /// Mirrored copies of the takes were added.
     pub mirror: bool,
+    /// Per-position continuous audio features (`build-db --audio-features`), for the cosine
+    /// audio ablation: how they were made. `None`: the database has none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub audio_features: Option<AudioFeatureSettings>,
 }
 
 impl Default for Settings {
@@ -34,6 +39,7 @@ impl Default for Settings {
             signature_run: 30,
             clip_gap: crate::corpus::export::CLIP_GAP,
             mirror: false,
+            audio_features: None,
         }
     }
 }

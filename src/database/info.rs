@@ -74,6 +74,21 @@ fn write_info(o: &mut String, db: &Database) -> fmt::Result {
         s.clip_gap,
         s.mirror
     )?;
+    match &s.audio_features {
+        None => writeln!(
+            o,
+            "audio     no continuous features (build-db --audio-features adds them)"
+        )?,
+        Some(f) => writeln!(
+            o,
+            "audio     continuous features: {} numbers per position ({} log-mel bands × {} window times, ±{} frames averaged, standardised per band), {:.2} MB",
+            c.audio_feature_dim,
+            f.mel.bands,
+            c.window,
+            f.span_frames,
+            mb((c.positions * c.audio_feature_dim * 4) as u64)
+        )?,
+    }
     writeln!(o, "models")?;
     for m in &h.models {
         writeln!(

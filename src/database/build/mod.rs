@@ -12,14 +12,17 @@
 //!   ([`sampling::token_at`]: clamped near the take's edges), the text context (identical
 //!   sentences stored once), `has_step`, its first frame, the velocity of its first and last
 //!   frame (all 135 numbers).
+//! - Per code position, when `settings.audio_features` asks: the continuous audio feature
+//!   vector ([`audio_features`]), standardised with the corpus's log-mel statistics.
 //! - Per code: signature, pose order, frequency, joint heights ([`codes`]).
 //!
 //! The database's frames are the clips' (cut) frames concatenated, so position `p`'s first frame
 //! is `8·p`.
 
+mod audio_features;
 mod codes;
 mod mean;
-mod sampling;
+pub(crate) mod sampling;
 mod take;
 
 use super::header::{ClipEntry, Counts, Header, ModelHash, Settings, TakeEntry, FORMAT_NAME};
@@ -41,7 +44,8 @@ const TEXT_BATCH: usize = 32;
 
 #[derive(Debug, Clone, Default)]
 pub struct BuildOptions {
-    /// Sampling settings; `settings.mirror` adds every take's mirror image.
+    /// Sampling settings; `settings.mirror` adds every take's mirror image, and
+    /// `settings.audio_features` (its statistics filled in by the build) the audio features.
     pub settings: Settings,
 }
 
@@ -89,6 +93,7 @@ struct Builder {
     phase: Vec<f32>,
     velocity_first: Vec<f32>,
     velocity_last: Vec<f32>,
+    audio_features: Option<audio_features::FeatureRows>,
     clip_count: usize,
     /// Time spent in the phase encoder, for the debug log.
     phase_seconds: f64,
@@ -123,13 +128,20 @@ pub fn build(
     };
     progress.set_length(takes_found.len() as u64);
 
-    let mut b = Builder::default();
+    let mut b = Builder {
+        audio_features: audio_features::FeatureRows::new(settings)?,
+        ..Builder::default()
+    };
+    let mel = settings.audio_features.as_ref().map(|f| &f.mel);
     let mut takes = Vec::new();
     let mut skeleton = None;
     let mut mean = mean::MeanPose::default();
     for files in &takes_found {
         progress.set_message(files.name.clone());
-        let take = take::read(dir, files, &models.audio, settings.mirror)?;
+        let take = take::read(dir, files, &models.audio, mel, settings.mirror)?;
+        if let (Some(rows), Some(mel)) = (&mut b.audio_features, &take.mel) {
+            rows.add_take(mel);
+        }
         for v in &take.variants {
             match &skeleton {
                 None => skeleton = Some(v.motion.skeleton.clone()),
@@ -217,6 +229,9 @@ fn add_variant(
                 b.audio_windows
                     .push(take.symbols[sampling::token_at(t, audio, take.symbols.len())]);
             }
+            if let (Some(rows), Some(mel)) = (&mut b.audio_features, &take.mel) {
+                rows.add_position(mel, centre)?;
+            }
             let sentence = match sampling::context(&take.words, centre, radius) {
                 None => NO_SENTENCE,
                 Some(text) => {
@@ -297,6 +312,16 @@ fn finish(
         "signatures and pose order: {:.1} s",
         started.elapsed().as_secs_f64()
     );
+    let mut settings = settings.clone();
+    let (audio_feature_dim, audio_features) = match b.audio_features {
+        None => (0, None),
+        Some(rows) => {
+            let dim = rows.spec().dim();
+            let (features, rows) = rows.finish(&settings)?;
+            settings.audio_features = Some(features);
+            (dim, Some(rows))
+        }
+    };
     let map = JointMap::resolve(&skeleton);
     let joint_heights = codes::joint_heights(&signatures, standardizer, &skeleton, &map, &base)?;
     let skeleton_bvh = bvh::to_string(&Motion {
@@ -314,7 +339,7 @@ fn finish(
         text_dim,
         velocity_dim: FRAME_DIM,
         signature_dim: FRAME_DIM,
-        audio_feature_dim: 0,
+        audio_feature_dim,
         joints: CANONICAL_JOINTS.len(),
     };
     let header = Header {
@@ -323,7 +348,7 @@ fn finish(
         skeleton_bvh,
         mean: standardizer.mean.clone(),
         std: standardizer.std.clone(),
-        settings: settings.clone(),
+        settings,
         models: model_hashes(models),
         takes,
         counts,
@@ -336,7 +361,7 @@ fn finish(
         clips: b.clips,
         has_step: b.has_step,
         audio_windows: b.audio_windows,
-        audio_features: None,
+        audio_features,
         sentences: b.sentences,
         sentence_embeddings,
         first_frames: b.first_frames,

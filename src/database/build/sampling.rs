@@ -32,11 +32,22 @@ pub fn token_at(time: f64, params: &AudioParams, tokens: usize) -> usize {
 /// The window's sample times around `centre`: from `before` codes before to `after` codes after,
 /// every `stride` codes.
 pub fn window_times(centre: f64, before: usize, after: usize, stride: usize) -> Vec<f64> {
-    let stride = stride.max(1);
-    let (b, a) = ((before / stride) as i64, (after / stride) as i64);
-    (-b..=a)
-        .map(|j| centre + (j * stride as i64) as f64 * CODE_SECONDS)
+    window_offsets(before, after, stride)
+        .map(|offset| offset_time(centre, offset))
         .collect()
+}
+
+/// The window's offsets from its centre, in codes: the multiples of `stride` from `before`
+/// codes before to `after` codes after.
+pub fn window_offsets(before: usize, after: usize, stride: usize) -> impl Iterator<Item = i64> {
+    let stride = stride.max(1) as i64;
+    let (b, a) = (before as i64 / stride, after as i64 / stride);
+    (-b..=a).map(move |j| j * stride)
+}
+
+/// The time `offset` codes from `centre`.
+pub fn offset_time(centre: f64, offset: i64) -> f64 {
+    centre + offset as f64 * CODE_SECONDS
 }
 
 /// The words whose centre lies within `radius` seconds of `centre`, joined by spaces; `None`

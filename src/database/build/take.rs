@@ -1,6 +1,7 @@
 //! One take read for the database: 60 fps features and velocity (and the mirrored copy's), the
-//! audio tokens folded into symbols, the words.
+//! audio tokens folded into symbols, the log-mel frames when asked, the words.
 
+use crate::audio_features::{mel_frames, MelConfig};
 use crate::corpus::usable::{read_usable, UsableTake};
 use crate::corpus::{TakeFiles, Word};
 use crate::models::AudioQuantizer;
@@ -24,6 +25,8 @@ pub struct Take {
     pub variants: Vec<Variant>,
     /// One folded symbol per audio token (shared by both variants).
     pub symbols: Vec<u32>,
+    /// The audio's log-mel frames (shared by both variants), when the build adds audio features.
+    pub mel: Option<Vec<f32>>,
     pub words: Vec<Word>,
 }
 
@@ -33,6 +36,7 @@ pub fn read(
     dir: &Path,
     files: &TakeFiles,
     audio: &AudioQuantizer,
+    mel: Option<&MelConfig>,
     with_mirror: bool,
 ) -> Result<Take> {
     let UsableTake {
@@ -61,10 +65,18 @@ pub fn read(
                 .map_err(|_| Error::mismatch("audio_quantizer", "folded symbols exceed u32"))
         })
         .collect::<Result<Vec<u32>>>()?;
+    let mel = mel.map(|config| mel_frames(config, &samples)).transpose()?;
+    if mel.as_ref().is_some_and(Vec::is_empty) {
+        return Err(Error::invalid(format!(
+            "take {}: audio shorter than one log-mel frame",
+            files.name
+        )));
+    }
     Ok(Take {
         name: files.name.clone(),
         variants,
         symbols,
+        mel,
         words,
     })
 }
