@@ -257,6 +257,7 @@ fn the_command_line_builds_and_describes_a_database() {
     assert!(shown.status.success());
     assert!(text.contains("2 original, 0 mirrored"), "{text}");
     assert!(text.contains("velocity_first"), "{text}");
+    assert!(text.contains("no continuous features"), "{text}");
 
     // A damaged file: one error line and exit code 2, no panic.
     let mut bytes = std::fs::read(&out).expect("read");
@@ -266,4 +267,185 @@ fn the_command_line_builds_and_describes_a_database() {
     let bad = run(&["db".as_ref(), "info".as_ref(), out.as_os_str()]);
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("checksum"));
+}
+
+/// The toy models of tests/fixtures/models (always present, fast).
+fn fixture_models() -> ModelSet {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/models");
+    ModelSet::load(dir, &SessionConfig::default()).expect("fixture models")
+}
+
+#[test]
+fn audio_features_are_built_on_request_and_match_by_cosine() {
+    use qpgesture::audio_features::{
+        mel_frames, AudioFeatureSettings, AudioFeatureSpec, MelStream,
+    };
+    use qpgesture::matching::matcher::{
+        Ablation, AudioMetric, Controls, Matcher, State, StepInput,
+    };
+    let models = fixture_models();
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = corpus(tmp.path());
+    let options = BuildOptions {
+        settings: Settings {
+            mirror: true,
+            audio_features: Some(AudioFeatureSettings::default()),
+            ..Settings::default()
+        },
+    };
+    let contents = build(&dir, &models, &options, &ProgressBar::hidden()).expect("build");
+    let path = tmp.path().join("features.qpdb");
+    write(&contents, &path).expect("write");
+    let db = Database::open(&path).expect("open");
+    let h = db.header();
+    let p = db.parts();
+    let spec = AudioFeatureSpec::from_settings(&h.settings).expect("spec");
+    let (n, d) = (h.counts.positions, h.counts.audio_feature_dim);
+    assert_eq!(d, spec.dim());
+    assert_eq!(d, 24 * h.counts.window);
+    let features = p.audio_features.expect("the audio_features section");
+    assert_eq!(features.len(), n * d);
+    assert!(features.iter().all(|x| x.is_finite()));
+    assert!(h.sections.iter().any(|s| s.name == "audio_features"));
+
+    // The engine's vector from a take's audio, batch or streamed, is the stored row bit for bit;
+    // a mirrored copy's rows are its original's.
+    let row = |i: usize| &features[i * d..(i + 1) * d];
+    let mut v = vec![0f32; d];
+    for t in h.takes.iter().filter(|t| !t.mirrored) {
+        let (samples, _) =
+            qpgesture::corpus::read_wav(&dir.join(format!("{}.wav", t.name))).expect("wav");
+        let frames = mel_frames(spec.mel(), &samples).expect("mel");
+        let mut stream = MelStream::new(spec.mel()).expect("stream");
+        let mut streamed = Vec::new();
+        for chunk in samples.chunks(1234) {
+            stream.push(chunk, &mut streamed);
+        }
+        assert!(streamed == frames);
+        let twin = h
+            .takes
+            .iter()
+            .find(|u| u.mirrored && u.name == t.name)
+            .expect("mirror twin");
+        for (clip, twin_clip) in t.clips.iter().zip(&twin.clips) {
+            for i in 0..clip.positions {
+                let centre = (clip.first_frame as f64 + 8.0 * i as f64 + 4.0) / 60.0;
+                spec.vector(&streamed, centre, &mut v).expect("vector");
+                let stored = row(clip.first_position + i);
+                assert!(
+                    v.iter()
+                        .zip(stored)
+                        .all(|(a, b)| a.to_bits() == b.to_bits()),
+                    "take {} position {i}",
+                    t.name
+                );
+                assert!(row(twin_clip.first_position + i) == stored);
+            }
+        }
+    }
+    // Standardised: the rows are not one shared profile (the cosine tells positions apart).
+    let mean_row: Vec<f32> = (0..d)
+        .map(|j| (0..n).map(|i| row(i)[j]).sum::<f32>() / n as f32)
+        .collect();
+    assert!(mean_row.iter().all(|m| m.abs() < 1.5), "{mean_row:?}");
+
+    // The cosine ablation runs on it, and one position's own features find a segment.
+    let data = db.match_data().expect("match data");
+    let controls = Controls {
+        ablation: Ablation {
+            audio_metric: AudioMetric::Cosine,
+            ..Ablation::default()
+        },
+        ..Controls::default()
+    };
+    let state = State::initial(&data, &controls).expect("state");
+    let w = h.counts.window;
+    let q = n / 2;
+    let input = StepInput {
+        audio_window: &p.audio_windows[q * w..(q + 1) * w],
+        audio_features: Some(row(q)),
+        text: None,
+        state: &state,
+    };
+    let choice = Matcher::new(&data)
+        .step(&data, &input, &controls)
+        .expect("cosine step");
+    assert_eq!(choice.codes, data.segment(choice.position as usize));
+
+    let text = info::describe(&db);
+    assert!(
+        text.contains(&format!("continuous features: {d} numbers")),
+        "{text}"
+    );
+    assert!(text.contains("audio_features"), "{text}");
+
+    // Without the flag: no section, and the cosine ablation is refused with the matcher's error.
+    let plain = build(
+        &dir,
+        &models,
+        &BuildOptions::default(),
+        &ProgressBar::hidden(),
+    )
+    .expect("build");
+    let path = tmp.path().join("plain.qpdb");
+    write(&plain, &path).expect("write");
+    let db = Database::open(&path).expect("open");
+    assert!(db.parts().audio_features.is_none());
+    assert_eq!(db.header().counts.audio_feature_dim, 0);
+    assert!(info::describe(&db).contains("no continuous features"));
+    let e = AudioFeatureSpec::from_settings(&db.header().settings).expect_err("no spec");
+    assert_eq!(e.kind(), ErrorKind::Mismatch);
+    let data = db.match_data().expect("match data");
+    let state = State::initial(&data, &controls).expect("state");
+    let p = db.parts();
+    let input = StepInput {
+        audio_window: &p.audio_windows[..w],
+        audio_features: Some(&v),
+        text: None,
+        state: &state,
+    };
+    let e = Matcher::new(&data)
+        .step(&data, &input, &controls)
+        .expect_err("no features");
+    assert_eq!(e.kind(), ErrorKind::Mismatch);
+    assert!(e.to_string().contains("audio features"), "{e}");
+}
+
+#[test]
+fn the_command_line_adds_audio_features_on_request() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = corpus(tmp.path());
+    let out = tmp.path().join("cli-features.qpdb");
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/models");
+    let exe = env!("CARGO_BIN_EXE_qpgesture");
+    let built = std::process::Command::new(exe)
+        .arg("build-db")
+        .arg("--corpus")
+        .arg(&dir)
+        .arg("--models")
+        .arg(&fixtures)
+        .arg("--out")
+        .arg(&out)
+        .arg("--audio-features")
+        .output()
+        .expect("run qpgesture");
+    assert!(
+        built.status.success(),
+        "{}",
+        String::from_utf8_lossy(&built.stderr)
+    );
+    let db = Database::open(&out).expect("open");
+    let h = db.header();
+    assert!(h.settings.audio_features.is_some());
+    assert_eq!(h.counts.audio_feature_dim, 216);
+    assert_eq!(
+        db.parts().audio_features.map(<[f32]>::len),
+        Some(216 * h.counts.positions)
+    );
+    let help = std::process::Command::new(exe)
+        .args(["build-db", "--help"])
+        .output()
+        .expect("run qpgesture");
+    let help = String::from_utf8_lossy(&help.stdout);
+    assert!(help.contains("864 bytes per position"), "{help}");
 }
