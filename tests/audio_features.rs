@@ -175,6 +175,20 @@ fn frames_needed_until_is_exactly_enough() {
         spec.vector(&frames[..(need - 1) * spec.bands()], centre, &mut part)
             .expect("vector");
         assert_ne!(bits(&part), bits(&full), "centre {centre}: one frame fewer");
+        // A stream's recent frames only: from the first frame needed on, the same vector.
+        let first = spec.first_frame_needed(centre);
+        let recent = &frames[first * spec.bands()..need * spec.bands()];
+        spec.vector_in(recent, first, centre, &mut part)
+            .expect("vector");
+        assert_eq!(
+            bits(&part),
+            bits(&full),
+            "centre {centre} from frame {first}"
+        );
+        let e = spec
+            .vector_in(&recent[spec.bands()..], first + 1, centre, &mut part)
+            .expect_err("a frame too few at the start");
+        assert_eq!(e.kind(), ErrorKind::InvalidInput);
     }
 }
 

@@ -25,6 +25,10 @@
 //!     // StepInput { audio_features: Some(&query), .. }
 //! }
 //! ```
+//! To keep a long stream's memory bounded, drop the frames before
+//! [`AudioFeatureSpec::first_frame_needed`] of the next centre and call
+//! [`AudioFeatureSpec::vector_in`] with the index of the first frame kept.
+//!
 //! `centre` is the step's code centre in seconds from the stream's start, `(f + 4) / 60` for its
 //! first frame `f`, as the build's `sampling::code_centre`.
 
@@ -34,7 +38,7 @@ mod filterbank;
 mod spec;
 mod stream;
 
-pub use analyser::{mel_frames, MelAnalyser};
+pub use analyser::mel_frames;
 pub use config::{hz_to_mel, mel_to_hz, MelConfig, MAX_BANDS};
 pub use spec::{AudioFeatureSettings, AudioFeatureSpec, MIN_STD};
 pub use stream::MelStream;

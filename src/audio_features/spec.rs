@@ -137,21 +137,48 @@ impl AudioFeatureSpec {
         self.mel.nearest_frame(offset_time(centre, last)) + self.span + 1
     }
 
+    /// The first frame the vector at `centre` reads: a stream whose later centres are all at
+    /// least `centre` may drop the frames before it (see [`Self::vector_in`]).
+    pub fn first_frame_needed(&self, centre: f64) -> usize {
+        let first = self.offsets.first().copied().unwrap_or(0);
+        self.mel
+            .nearest_frame(offset_time(centre, first))
+            .saturating_sub(self.span)
+    }
+
     /// The vector at `centre` (seconds from the audio's start) from `frames` (the log-mel
     /// frames from the audio's start, `bands` numbers each) into `out` (`dim` numbers).
     pub fn vector(&self, frames: &[f32], centre: f64, out: &mut [f32]) -> Result<()> {
+        self.vector_in(frames, 0, centre, out)
+    }
+
+    /// [`Self::vector`] from the frames `first, first + 1, …` only (a stream's recent frames);
+    /// refuses when the vector needs a frame before `first`.
+    pub fn vector_in(
+        &self,
+        frames: &[f32],
+        first: usize,
+        centre: f64,
+        out: &mut [f32],
+    ) -> Result<()> {
         if self.mean.len() != self.bands() {
             return Err(Error::Internal(
                 "audio feature spec without statistics".into(),
             ));
         }
-        self.raw_vector(frames, centre, out)?;
+        self.raw_vector(frames, first, centre, out)?;
         self.standardise(out);
         Ok(())
     }
 
-    /// [`Self::vector`] before the standardisation.
-    pub(crate) fn raw_vector(&self, frames: &[f32], centre: f64, out: &mut [f32]) -> Result<()> {
+    /// [`Self::vector_in`] before the standardisation.
+    pub(crate) fn raw_vector(
+        &self,
+        frames: &[f32],
+        first: usize,
+        centre: f64,
+        out: &mut [f32],
+    ) -> Result<()> {
         let bands = self.bands();
         if frames.is_empty() || !frames.len().is_multiple_of(bands) {
             return Err(Error::invalid(format!(
@@ -166,14 +193,20 @@ impl AudioFeatureSpec {
                 out.len()
             )));
         }
-        let last = frames.len() / bands - 1;
+        let needed = self.first_frame_needed(centre);
+        if needed < first {
+            return Err(Error::invalid(format!(
+                "the audio features at {centre:.3} s need frame {needed}, the frames given start at {first}"
+            )));
+        }
+        let last = first + frames.len() / bands - 1;
         let count = (2 * self.span + 1) as f64;
         for (&offset, slot) in self.offsets.iter().zip(out.chunks_exact_mut(bands)) {
             let k = self.mel.nearest_frame(offset_time(centre, offset));
             for (b, o) in slot.iter_mut().enumerate() {
                 let sum: f64 = (0..=2 * self.span)
                     .map(|i| {
-                        let frame = (k + i).saturating_sub(self.span).min(last);
+                        let frame = (k + i).saturating_sub(self.span).min(last) - first;
                         f64::from(frames[frame * bands + b])
                     })
                     .sum();

@@ -57,7 +57,8 @@ impl FeatureRows {
     pub fn add_position(&mut self, mel: &[f32], centre: f64) -> Result<()> {
         let start = self.rows.len();
         self.rows.resize(start + self.spec.dim(), 0.0);
-        self.spec.raw_vector(mel, centre, &mut self.rows[start..])
+        self.spec
+            .raw_vector(mel, 0, centre, &mut self.rows[start..])
     }
 
     /// The settings with their statistics, and the standardised rows. The statistics go through
