@@ -68,7 +68,8 @@ step "Release build"
 (cd "$repo" && cargo build --release --quiet)
 
 step "Default database (synthetic speaker) in models/default/"
-# Built deterministically: synthetic speaker seed 1, 24 minutes, with mirrored copies, through
+# Built deterministically: synthetic speaker seed 1, 24 minutes, with mirrored copies and the
+# continuous audio features (for the cosine ablation), through
 # build-db with the default models. Cached by what it depends on: the models' cards and the
 # sources of the synthetic speaker, the motion code and the database builder.
 db_key="$( (cd "$repo" && cat models/default/*.json Cargo.lock \
@@ -78,7 +79,7 @@ db_cache="$cache/default-db-$db_key.qpgdb"
 if [ ! -f "$db_cache" ]; then
   work="$(mktemp -d)"
   "$repo/target/release/qpgesture" synth-corpus --out "$work/synth" --minutes 24 --seed 1
-  "$repo/target/release/qpgesture" build-db --corpus "$work/synth" --mirror --out "$work/db.qpgdb"
+  "$repo/target/release/qpgesture" build-db --corpus "$work/synth" --mirror --audio-features --out "$work/db.qpgdb"
   mv "$work/db.qpgdb" "$db_cache"
   rm -rf "$work"
 else

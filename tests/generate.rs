@@ -354,3 +354,41 @@ fn generate_refuses_bad_input_with_a_clear_message() {
     }
     assert!(!out.exists());
 }
+
+#[test]
+fn the_cosine_ablation_matches_continuous_features_and_pieces_still_give_the_whole() {
+    let Some(d) = defaults() else { return };
+    assert!(
+        d.db.header().settings.audio_features.is_some(),
+        "the default database is built with --audio-features (scripts/setup.sh)"
+    );
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (speech, _) = synthetic_speech(tmp.path(), 5, 20.0);
+    let cosine = |chunk: Option<usize>| OfflineConfig {
+        controls: Controls {
+            ablation: Ablation {
+                audio_metric: qpgesture::matching::matcher::AudioMetric::Cosine,
+                ..Ablation::default()
+            },
+            ..Controls::default()
+        },
+        chunk_samples: chunk,
+        ..OfflineConfig::default()
+    };
+    let whole = run(&d, &speech, &cosine(None));
+    assert!(whole
+        .steps
+        .iter()
+        .all(|s| s.planned.audio_features.as_ref().map(Vec::len)
+            == Some(d.db.header().counts.audio_feature_dim)));
+    for chunk in [1601, 16_000] {
+        assert_eq!(
+            codes(&run(&d, &speech, &cosine(Some(chunk)))),
+            codes(&whole)
+        );
+    }
+    assert_ne!(
+        codes(&whole),
+        codes(&run(&d, &speech, &OfflineConfig::default()))
+    );
+}

@@ -5,9 +5,10 @@ use super::frames::FrameDecoder;
 use super::generator::{Generator, StepRecord};
 use super::plan::{frames_for, PlanConfig, StepPlanner};
 use super::text::ContextEmbedder;
+use crate::audio_features::{AudioFeatureSpec, MelStream};
 use crate::corpus::Word;
 use crate::database::Database;
-use crate::matching::matcher::Controls;
+use crate::matching::matcher::{AudioMetric, Controls};
 use crate::models::{Frame, ModelSet};
 use crate::{Error, Result};
 
@@ -62,6 +63,14 @@ pub fn generate(
         settings: db.header().settings.clone(),
         audio: models.audio.params().clone(),
     });
+    let cosine = config.controls.ablation.audio
+        && config.controls.ablation.audio_metric == AudioMetric::Cosine;
+    let mut mel = None;
+    if cosine {
+        let spec = AudioFeatureSpec::from_settings(&db.header().settings)?;
+        mel = Some(MelStream::new(spec.mel())?);
+        planner = planner.with_audio_features(spec);
+    }
     let mut embedder = ContextEmbedder::new(models.text.clone());
     let mut decoder = FrameDecoder::new(models.vqvae_decoder.clone(), config.lookahead_codes);
     let mut quantizer = models.audio.stream();
@@ -79,12 +88,13 @@ pub fn generate(
     let mut frames = Vec::with_capacity(total_frames as usize + 32);
     let text_on = config.controls.ablation.text;
     let mut run_ready = |planner: &mut StepPlanner, frames: &mut Vec<Frame>| -> Result<()> {
-        while let Some(planned) = planner.next_ready() {
+        while let Some(planned) = planner.next_ready()? {
             let text = match (&planned.context, text_on) {
                 (Some(sentence), true) => Some(embedder.embed(sentence)?),
                 _ => None,
             };
-            let record = generator.step(planned, text.as_deref(), None)?;
+            let features = planned.audio_features.clone();
+            let record = generator.step(planned, text.as_deref(), features.as_deref())?;
             frames.extend(decoder.push(&record.choice.codes)?);
             steps.push(record);
         }
@@ -97,6 +107,11 @@ pub fn generate(
             .map(|t| fold(models, t))
             .collect::<Result<Vec<u32>>>()?;
         planner.push_symbols(&symbols)?;
+        if let Some(mel) = mel.as_mut() {
+            let mut frames = Vec::new();
+            mel.push(piece, &mut frames);
+            planner.push_feature_frames(&frames)?;
+        }
         run_ready(&mut planner, &mut frames)?;
     }
     planner.finish(total_frames)?;

@@ -14,6 +14,7 @@
 //! step sees therefore does not depend on how the input was cut: pieces give the steps the whole
 //! gives.
 
+use crate::audio_features::AudioFeatureSpec;
 use crate::corpus::Word;
 use crate::database::build::sampling::{self, CODE_SECONDS};
 use crate::database::Settings;
@@ -74,6 +75,23 @@ pub struct PlannedStep {
     pub audio_window: Vec<u32>,
     /// The words around the centre joined by spaces; `None` when none fall there.
     pub context: Option<String>,
+    /// The window's continuous audio features, when the planner tracks them (the cosine
+    /// ablation).
+    pub audio_features: Option<Vec<f32>>,
+}
+
+/// Log-mel frames for the cosine ablation, from frame `first` on.
+#[derive(Debug, Clone)]
+struct FeatureTrack {
+    spec: AudioFeatureSpec,
+    frames: Vec<f32>,
+    first: usize,
+}
+
+impl FeatureTrack {
+    fn count(&self) -> usize {
+        self.first + self.frames.len() / self.spec.bands().max(1)
+    }
 }
 
 /// Turns arriving tokens and words into [`PlannedStep`]s (see the module documentation).
@@ -90,6 +108,7 @@ pub struct StepPlanner {
     /// Frames of the whole speech, once it has ended.
     total_frames: Option<u64>,
     next: u64,
+    features: Option<FeatureTrack>,
 }
 
 impl StepPlanner {
@@ -102,7 +121,31 @@ impl StepPlanner {
             words_until: f64::NEG_INFINITY,
             total_frames: None,
             next: 0,
+            features: None,
         }
+    }
+
+    /// Also tracks continuous audio features (fed by [`StepPlanner::push_feature_frames`]): a
+    /// step then also waits for the frames of its feature window.
+    pub fn with_audio_features(mut self, spec: AudioFeatureSpec) -> StepPlanner {
+        self.features = Some(FeatureTrack {
+            spec,
+            frames: Vec::new(),
+            first: 0,
+        });
+        self
+    }
+
+    /// Adds log-mel frames (`bands` numbers each) in order.
+    pub fn push_feature_frames(&mut self, frames: &[f32]) -> Result<()> {
+        let track = self.features.as_mut().ok_or_else(|| {
+            Error::Internal("audio feature frames for a planner without features".into())
+        })?;
+        if !frames.len().is_multiple_of(track.spec.bands().max(1)) {
+            return Err(Error::Internal("a partial log-mel frame".into()));
+        }
+        track.frames.extend_from_slice(frames);
+        Ok(())
     }
 
     pub fn config(&self) -> &PlanConfig {
@@ -212,27 +255,31 @@ impl StepPlanner {
         }
         let centre = PlanConfig::step_centre(self.next);
         let tokens = self.tokens();
-        self.config.window_tokens(centre).all(|t| t < tokens)
+        let features_ready = self
+            .features
+            .as_ref()
+            .is_none_or(|f| f.count() >= f.spec.frames_needed_until(centre));
+        features_ready && self.config.window_tokens(centre).all(|t| t < tokens)
     }
 
     /// The next step, when its audio and words are complete.
-    pub fn next_ready(&mut self) -> Option<PlannedStep> {
+    pub fn next_ready(&mut self) -> Result<Option<PlannedStep>> {
         if !self.audio_ready() || self.words_needed_until().is_some() {
-            return None;
+            return Ok(None);
         }
-        Some(self.take_next())
+        self.take_next().map(Some)
     }
 
     /// The next step if its audio is complete, going ahead without waiting for words: the
     /// context is made of the words known now. For a stream whose words are late.
-    pub fn next_without_waiting(&mut self) -> Option<PlannedStep> {
+    pub fn next_without_waiting(&mut self) -> Result<Option<PlannedStep>> {
         if !self.audio_ready() {
-            return None;
+            return Ok(None);
         }
-        Some(self.take_next())
+        self.take_next().map(Some)
     }
 
-    fn take_next(&mut self) -> PlannedStep {
+    fn take_next(&mut self) -> Result<PlannedStep> {
         let k = self.next;
         let centre = PlanConfig::step_centre(k);
         let last = self.tokens().saturating_sub(1);
@@ -243,15 +290,24 @@ impl StepPlanner {
             .map(|t| self.symbols[t.min(last).saturating_sub(offset)])
             .collect();
         let context = sampling::context(&self.words, centre, self.config.text_radius());
+        let audio_features = match &self.features {
+            None => None,
+            Some(f) => {
+                let mut v = vec![0f32; f.spec.dim()];
+                f.spec.vector_in(&f.frames, f.first, centre, &mut v)?;
+                Some(v)
+            }
+        };
         self.next += 1;
         self.forget_before(PlanConfig::step_centre(self.next));
-        PlannedStep {
+        Ok(PlannedStep {
             index: k,
             first_frame: k * STEP_FRAMES as u64,
             centre,
             audio_window,
             context,
-        }
+            audio_features,
+        })
     }
 
     /// Drops tokens and words no step from `centre` on can use.
@@ -269,6 +325,18 @@ impl StepPlanner {
             .iter()
             .take_while(|w| 0.5 * (w.start + w.end) < centre - radius)
             .count();
+        if let Some(f) = self.features.as_mut() {
+            let bands = f.spec.bands().max(1);
+            // Keep the newest frame for the end-of-speech clamp, as with tokens.
+            let keep = f
+                .spec
+                .first_frame_needed(centre)
+                .min(f.count().saturating_sub(1));
+            if keep > f.first {
+                f.frames.drain(..(keep - f.first) * bands);
+                f.first = keep;
+            }
+        }
         // A long word may still be in use while a later one is gone; only a prefix is dropped,
         // which keeps the rest in start order.
         self.words.drain(..gone);

@@ -47,7 +47,7 @@ fn plan_all(
             }
             p.words_complete_until(f64::INFINITY);
             p.push_symbols(tokens).expect("tokens");
-            while let Some(s) = p.next_ready() {
+            while let Some(s) = p.next_ready().expect("plan") {
                 out.push(s);
             }
         }
@@ -64,7 +64,7 @@ fn plan_all(
                     w += 1;
                 }
                 p.words_complete_until(now);
-                while let Some(s) = p.next_ready() {
+                while let Some(s) = p.next_ready().expect("plan") {
                     out.push(s);
                 }
             }
@@ -74,7 +74,7 @@ fn plan_all(
         }
     }
     p.finish(frames).expect("finish");
-    while let Some(s) = p.next_ready() {
+    while let Some(s) = p.next_ready().expect("plan") {
         out.push(s);
     }
     assert!(p.is_done());
@@ -129,10 +129,10 @@ fn a_step_waits_for_its_audio_and_then_for_its_words() {
     // Its context reaches 4/60 + 0.4 s; words are not known that far.
     let need = p.words_needed_until().expect("waits for words");
     assert!((need - (4.0 / 60.0 + 0.4)).abs() < 1e-12);
-    assert!(p.next_ready().is_none());
+    assert!(p.next_ready().expect("plan").is_none());
     p.push_word(word("hello", 0.1, 0.3)).expect("word");
     p.words_complete_until(need + 0.01);
-    let s = p.next_ready().expect("ready");
+    let s = p.next_ready().expect("plan").expect("ready");
     assert_eq!(s.context.as_deref(), Some("hello"));
 }
 
@@ -140,8 +140,11 @@ fn a_step_waits_for_its_audio_and_then_for_its_words() {
 fn a_late_step_can_go_ahead_without_its_words() {
     let mut p = StepPlanner::new(config());
     p.push_symbols(&[1; 100]).expect("tokens");
-    assert!(p.next_ready().is_none());
-    let s = p.next_without_waiting().expect("audio is there");
+    assert!(p.next_ready().expect("plan").is_none());
+    let s = p
+        .next_without_waiting()
+        .expect("plan")
+        .expect("audio is there");
     assert_eq!(s.index, 0);
     assert_eq!(s.context, None);
 }
@@ -177,7 +180,7 @@ fn old_tokens_and_words_are_forgotten() {
     p.words_complete_until(f64::INFINITY);
     for _ in 0..100 {
         p.push_symbols(&[7; 100]).expect("tokens");
-        while p.next_ready().is_some() {}
+        while p.next_ready().expect("plan").is_some() {}
     }
     // 100 s of tokens, but only about one window (a little over 1 s) is kept.
     assert!(p.symbols.len() < 200, "{} tokens kept", p.symbols.len());
