@@ -13,5 +13,6 @@ pub mod matching;
 pub mod models;
 pub mod motion;
 pub mod server;
+pub mod stream;
 
 pub use error::{Error, ErrorKind, Result};

@@ -203,6 +203,11 @@ impl StepPlanner {
         Ok(())
     }
 
+    /// Every word starting before this time has been given.
+    pub fn words_known_until(&self) -> f64 {
+        self.words_until
+    }
+
     /// Declares that every word starting before `time` has been given.
     pub fn words_complete_until(&mut self, time: f64) {
         if time > self.words_until {
