@@ -14,8 +14,13 @@ pub enum ErrorKind {
     NotFound,
     /// A model, database or file does not fit what the code needs.
     Mismatch,
-    /// A needed runtime part (ONNX Runtime, espeak-ng) is missing or failed.
+    /// A needed runtime part (ONNX Runtime, espeak-ng) is missing or failed, or the server is
+    /// shutting down.
     Unavailable,
+    /// A limit was reached: too many streams, a reader too slow for its output queue.
+    Exhausted,
+    /// A time limit passed (an idle stream).
+    TimedOut,
     /// Reading or writing failed (a file that does not exist is [`ErrorKind::NotFound`]).
     Io,
     /// A bug or an impossible state.
@@ -48,6 +53,10 @@ pub enum Error {
     #[error("{0}")]
     Unavailable(String),
     #[error("{0}")]
+    Exhausted(String),
+    #[error("{0}")]
+    TimedOut(String),
+    #[error("{0}")]
     Internal(String),
 }
 
@@ -63,6 +72,8 @@ impl Error {
             Error::NotFound(_) => ErrorKind::NotFound,
             Error::Mismatch { .. } => ErrorKind::Mismatch,
             Error::Unavailable(_) => ErrorKind::Unavailable,
+            Error::Exhausted(_) => ErrorKind::Exhausted,
+            Error::TimedOut(_) => ErrorKind::TimedOut,
             Error::Internal(_) => ErrorKind::Internal,
         }
     }

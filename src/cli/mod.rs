@@ -5,6 +5,7 @@ mod corpus;
 mod db;
 mod generate;
 mod models;
+mod serve;
 mod synth;
 
 use crate::{Error, ErrorKind};
@@ -39,6 +40,8 @@ pub enum Command {
     Db(db::DbArgs),
     /// Generate gestures for a WAV (and its words) into a BVH file.
     Generate(generate::GenerateArgs),
+    /// Serve gesture streams over gRPC and WebSocket.
+    Serve(serve::ServeArgs),
 }
 
 pub fn init_tracing(verbose: u8) {
@@ -57,7 +60,8 @@ pub fn init_tracing(verbose: u8) {
         .try_init();
 }
 
-pub fn run(cli: Cli) -> crate::Result<ExitCode> {
+/// Runs a parsed command; `matches` (when given) tells which settings came from defaults.
+pub fn run(cli: Cli, matches: Option<&clap::ArgMatches>) -> crate::Result<ExitCode> {
     match cli.command {
         Command::Corpus(args) => corpus::run(args),
         Command::SynthCorpus(args) => synth::run(args),
@@ -65,6 +69,9 @@ pub fn run(cli: Cli) -> crate::Result<ExitCode> {
         Command::BuildDb(args) => db::run_build(args),
         Command::Db(args) => db::run_db(args),
         Command::Generate(args) => generate::run(args),
+        Command::Serve(args) => {
+            serve::run(args, matches.and_then(|m| m.subcommand_matches("serve")))
+        }
     }
 }
 
@@ -73,6 +80,8 @@ pub fn exit_code(err: &Error) -> ExitCode {
     match err.kind() {
         ErrorKind::InvalidInput | ErrorKind::NotFound | ErrorKind::Mismatch => ExitCode::from(2),
         ErrorKind::Unavailable => ExitCode::from(3),
-        ErrorKind::Io | ErrorKind::Internal => ExitCode::from(1),
+        ErrorKind::Io | ErrorKind::Internal | ErrorKind::Exhausted | ErrorKind::TimedOut => {
+            ExitCode::from(1)
+        }
     }
 }

@@ -40,6 +40,16 @@ pub fn read_wav(path: &Path) -> Result<(Vec<f32>, WavInfo)> {
     Ok((audio, info))
 }
 
+/// Reads a WAV file held in memory (`name` labels errors) as 16 kHz mono in [-1, 1].
+pub fn read_wav_bytes(name: &Path, bytes: &[u8]) -> Result<(Vec<f32>, WavInfo)> {
+    let reader =
+        hound::WavReader::new(std::io::Cursor::new(bytes)).map_err(|e| wav_error(name, e))?;
+    let mut mono = Vec::new();
+    let info = decode_reader(name, reader, |s| mono.push(s))?;
+    let audio = resample(&mono, info.sample_rate, SAMPLE_RATE)?;
+    Ok((audio, info))
+}
+
 /// Decodes every sample of a WAV file (so that truncated or corrupt data is found) without
 /// keeping them; the header's frame count is replaced by the number of frames actually read.
 pub fn verify_wav(path: &Path) -> Result<WavInfo> {
@@ -47,8 +57,16 @@ pub fn verify_wav(path: &Path) -> Result<WavInfo> {
 }
 
 /// Decodes a WAV file, calling `sink` with each mono sample at the source rate.
-fn decode_mono(path: &Path, mut sink: impl FnMut(f32)) -> Result<WavInfo> {
-    let mut reader = hound::WavReader::open(path).map_err(|e| wav_error(path, e))?;
+fn decode_mono(path: &Path, sink: impl FnMut(f32)) -> Result<WavInfo> {
+    let reader = hound::WavReader::open(path).map_err(|e| wav_error(path, e))?;
+    decode_reader(path, reader, sink)
+}
+
+fn decode_reader<R: std::io::Read>(
+    path: &Path,
+    mut reader: hound::WavReader<R>,
+    mut sink: impl FnMut(f32),
+) -> Result<WavInfo> {
     let spec = reader.spec();
     let channels = spec.channels.max(1) as usize;
     let mut info = WavInfo {

@@ -1,1 +1,26 @@
+//! The streaming server (DESIGN.md §7): thin gRPC and HTTP/WebSocket front ends over the stream
+//! session core.
+//!
+//! - [`config`]: addresses, databases, limits.
+//! - [`state`]: what handlers share; admission of streams; the server's phase.
+//! - [`pool`]: the compute workers.
+//! - [`driver`]: one stream's life, for every transport.
+//! - [`errors`]: the core error mapped to gRPC, HTTP and WebSocket codes.
+//! - [`metrics`]: Prometheus metrics.
+//! - [`proto`]: the generated gRPC code.
+
+pub mod config;
+pub mod convert;
+pub mod driver;
+pub mod errors;
+pub mod generate;
+pub mod grpc;
+pub mod http;
+pub mod metrics;
+pub mod pool;
 pub mod proto;
+pub mod run;
+pub mod state;
+
+pub use config::{Limits, ServerConfig};
+pub use run::serve;

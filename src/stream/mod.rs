@@ -2,14 +2,21 @@
 //! word wait, for any front end.
 //!
 //! - [`pcm`]: audio bytes to samples.
+//! - [`request`]: a stream's configuration as a client states it.
 //! - [`served`]: a database loaded for serving.
 //! - [`session`]: one stream.
 
+pub mod format;
+pub mod header;
 pub mod pcm;
+pub mod request;
 pub mod served;
 pub mod session;
 
+pub use format::format_frames;
+pub use header::{JointInfo, StreamHeader};
 pub use pcm::Encoding;
+pub use request::{ControlsRequest, HeightRequest, RequestBounds, StreamRequest};
 pub use served::ServedDatabase;
 pub use session::{
     FrameFormat, Output, Session, SessionEnd, SessionStats, StepOutput, StepTimings,

@@ -8,17 +8,17 @@
 //! most `word_wait`, measured from when its audio was complete; then it goes ahead with the words
 //! it has, and the output says so.
 
+use super::format::format_frames;
 use super::pcm::{decode, Encoding};
 use super::served::ServedDatabase;
 use crate::audio_features::MelStream;
 use crate::corpus::resample::StreamResampler;
 use crate::corpus::{Word, SAMPLE_RATE};
 use crate::engine::{
-    destandardize, frames_for, ContextEmbedder, FrameDecoder, Generator, StepPlanner, StepRecord,
+    frames_for, ContextEmbedder, FrameDecoder, Generator, StepPlanner, StepRecord,
 };
 use crate::matching::matcher::{AudioMetric, Controls};
-use crate::models::{Frame, StreamingQuantizer};
-use crate::motion::apply_features;
+use crate::models::StreamingQuantizer;
 use crate::{Error, Result};
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -399,7 +399,7 @@ impl Session {
         let mut frames = match self.decoder.as_mut() {
             Some(decoder) => {
                 let f = decoder.finish()?;
-                self.format_frames(&f)?
+                format_frames(&self.served, self.settings.frames, &f)?
             }
             None => Vec::new(),
         };
@@ -475,7 +475,7 @@ impl Session {
         let frames = match self.decoder.as_mut() {
             Some(d) => {
                 let f = d.push(&record.choice.codes)?;
-                self.format_frames(&f)?
+                format_frames(&self.served, self.settings.frames, &f)?
             }
             None => Vec::new(),
         };
@@ -504,31 +504,6 @@ impl Session {
             timings,
             words_late,
         })))
-    }
-
-    /// Standardised frames in the stream's format.
-    fn format_frames(&self, frames: &[Frame]) -> Result<Vec<Vec<f32>>> {
-        if frames.is_empty() || self.settings.frames == FrameFormat::None {
-            return Ok(Vec::new());
-        }
-        let features = destandardize(self.served.database(), frames)?;
-        match self.settings.frames {
-            FrameFormat::None => Ok(Vec::new()),
-            FrameFormat::Matrices => Ok(features.iter().map(|f| f.to_vec()).collect()),
-            FrameFormat::Quaternions => {
-                let s = &self.served;
-                let poses = apply_features(&s.skeleton, &s.map, &features, &s.base)?;
-                Ok(poses
-                    .iter()
-                    .map(|p| {
-                        p.rotations
-                            .iter()
-                            .flat_map(|q| [q.w as f32, q.x as f32, q.y as f32, q.z as f32])
-                            .collect()
-                    })
-                    .collect())
-            }
-        }
     }
 }
 

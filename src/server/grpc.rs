@@ -1,0 +1,133 @@
+//! The gRPC front end: `GestureService` over the driver, with health and reflection.
+
+use super::convert;
+use super::driver::{self, Outbound};
+use super::errors::grpc_status;
+use super::generate::{generate, GenerateJob};
+use super::proto as pb;
+use super::state::AppState;
+use futures::{Stream, StreamExt};
+use std::pin::Pin;
+use std::sync::Arc;
+use tokio_stream::wrappers::ReceiverStream;
+use tonic::{Request, Response, Status, Streaming};
+
+#[derive(Debug, Clone)]
+pub struct GrpcService {
+    state: Arc<AppState>,
+}
+
+impl GrpcService {
+    pub fn new(state: Arc<AppState>) -> GrpcService {
+        GrpcService { state }
+    }
+}
+
+type ResponseStream = Pin<Box<dyn Stream<Item = Result<pb::StreamResponse, Status>> + Send>>;
+
+#[tonic::async_trait]
+impl pb::gesture_service_server::GestureService for GrpcService {
+    type StreamGesturesStream = ResponseStream;
+
+    async fn stream_gestures(
+        &self,
+        request: Request<Streaming<pb::StreamRequest>>,
+    ) -> Result<Response<ResponseStream>, Status> {
+        let permit = self.state.admit("grpc").map_err(|e| {
+            self.state.metrics.error(e.kind());
+            grpc_status(&e)
+        })?;
+        let inbound = request.into_inner().map(|m| match m {
+            Ok(m) => convert::inbound(m),
+            Err(status) => Err(status_error(status)),
+        });
+        let (tx, rx) = tokio::sync::mpsc::channel(self.state.limits.output_queue.max(1));
+        tokio::spawn(driver::drive(
+            self.state.clone(),
+            permit,
+            Box::pin(inbound),
+            tx,
+        ));
+        let out = ReceiverStream::new(rx).map(|item: crate::Result<Outbound>| match item {
+            Ok(o) => Ok(convert::outbound(o)),
+            Err(e) => Err(grpc_status(&e)),
+        });
+        Ok(Response::new(Box::pin(out)))
+    }
+
+    async fn generate(
+        &self,
+        request: Request<pb::GenerateRequest>,
+    ) -> Result<Response<pb::GenerateResponse>, Status> {
+        let r = request.into_inner();
+        let job = GenerateJob {
+            database: r.database,
+            wav: r.wav,
+            words: r.words.into_iter().map(convert::word).collect(),
+            seed: r.seed,
+            controls: convert::controls(r.controls),
+            frames: convert::frame_format(r.frame_format).map_err(|e| grpc_status(&e))?,
+            bvh: r.bvh,
+        };
+        let result = generate(&self.state, job, "grpc")
+            .await
+            .map_err(|e| grpc_status(&e))?;
+        let per_step = crate::matching::matcher::STEP_FRAMES;
+        let steps = result
+            .steps
+            .iter()
+            .map(|s| {
+                let mut m = convert::step_record(s);
+                let a = (s.planned.first_frame as usize).min(result.frames.len());
+                let b = (a + per_step).min(result.frames.len());
+                m.frames = convert::frames(&result.frames[a..b]);
+                m
+            })
+            .collect();
+        Ok(Response::new(pb::GenerateResponse {
+            steps,
+            frames: result.total_frames,
+            fps: result.fps,
+            bvh: result.bvh.unwrap_or_default(),
+        }))
+    }
+
+    async fn list_databases(
+        &self,
+        _request: Request<pb::ListDatabasesRequest>,
+    ) -> Result<Response<pb::ListDatabasesResponse>, Status> {
+        let databases = self
+            .state
+            .databases
+            .values()
+            .map(|d| {
+                let h = d.database().header();
+                pb::DatabaseInfo {
+                    name: d.name.clone(),
+                    is_default: d.name == self.state.default_database,
+                    positions: h.counts.positions as u64,
+                    seconds: h.counts.frames as f64 / h.fps,
+                    codebook_size: h.counts.codebook_size as u32,
+                    sentences: h.counts.sentences as u64,
+                    audio_features: h.settings.audio_features.is_some(),
+                    file_bytes: d.database().file_size() as u64,
+                }
+            })
+            .collect();
+        Ok(Response::new(pb::ListDatabasesResponse { databases }))
+    }
+}
+
+/// A transport error on the request stream as the core's error.
+fn status_error(status: Status) -> crate::Error {
+    match status.code() {
+        tonic::Code::Cancelled => {
+            crate::Error::Unavailable("the client cancelled the stream".into())
+        }
+        tonic::Code::OutOfRange | tonic::Code::ResourceExhausted => crate::Error::invalid(format!(
+            "a message the server cannot take: {}",
+            status.message()
+        )),
+        _ => crate::Error::invalid(format!("a malformed message: {}", status.message())),
+    }
+}

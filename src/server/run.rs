@@ -1,0 +1,214 @@
+//! Starting the server: load and warm the databases, bind both front ends, and shut down
+//! gracefully on SIGTERM or Ctrl-C.
+
+use super::config::ServerConfig;
+use super::grpc::GrpcService;
+use super::pool::ComputePool;
+use super::proto::gesture_service_server::GestureServiceServer;
+use super::state::AppState;
+use crate::engine::{self, OfflineConfig, Speech};
+use crate::models::{ModelSet, SessionConfig};
+use crate::stream::ServedDatabase;
+use crate::{Error, Result};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tokio::net::TcpListener;
+
+/// Loads everything, serves until a signal, drains, and returns.
+pub async fn serve(config: ServerConfig) -> Result<()> {
+    let state = Arc::new(load(&config)?);
+    let grpc_listener = bind(config.grpc_addr, "gRPC").await?;
+    let http_listener = bind(config.http_addr, "HTTP").await?;
+    let grpc_addr = grpc_listener
+        .local_addr()
+        .map_err(|e| Error::io("gRPC socket", e))?;
+    let http_addr = http_listener
+        .local_addr()
+        .map_err(|e| Error::io("HTTP socket", e))?;
+
+    let (health, health_service) = tonic_health::server::health_reporter();
+    health
+        .set_not_serving::<GestureServiceServer<GrpcService>>()
+        .await;
+    let reflection = tonic_reflection::server::Builder::configure()
+        .register_encoded_file_descriptor_set(super::proto::FILE_DESCRIPTOR_SET)
+        .build_v1()
+        .map_err(|e| Error::Internal(format!("reflection: {e}")))?;
+    let limit = state.limits.max_message_bytes;
+    let gestures = GestureServiceServer::new(GrpcService::new(state.clone()))
+        .max_decoding_message_size(limit)
+        .max_encoding_message_size(usize::MAX);
+
+    let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
+    let stopped = |mut rx: tokio::sync::watch::Receiver<bool>| async move {
+        let _ = rx.wait_for(|s| *s).await;
+    };
+    let grpc = tonic::transport::Server::builder()
+        .add_service(health_service)
+        .add_service(reflection)
+        .add_service(gestures)
+        .serve_with_incoming_shutdown(
+            tokio_stream::wrappers::TcpListenerStream::new(grpc_listener),
+            stopped(stop_rx.clone()),
+        );
+    let http = axum::serve(http_listener, super::http::router(state.clone()))
+        .with_graceful_shutdown(stopped(stop_rx.clone()));
+    let grpc = tokio::spawn(grpc);
+    let http = tokio::spawn(async move { http.await });
+
+    warm(&state).await?;
+    state.set_ready(true);
+    health
+        .set_serving::<GestureServiceServer<GrpcService>>()
+        .await;
+    // Tests and scripts read the bound addresses from this line.
+    println!("qpgesture serving: grpc={grpc_addr} http={http_addr}");
+    let _ = std::io::stdout().flush();
+    tracing::info!(
+        "serving {} database(s) (default {:?}) on gRPC {grpc_addr} and HTTP {http_addr}",
+        state.databases.len(),
+        state.default_database
+    );
+
+    shutdown_signal().await;
+    let grace = state.limits.shutdown_grace;
+    tracing::info!(
+        "shutting down: {} stream(s) running, up to {} s to finish",
+        state.active_streams(),
+        grace.as_secs_f64()
+    );
+    health
+        .set_not_serving::<GestureServiceServer<GrpcService>>()
+        .await;
+    let deadline = Instant::now() + grace;
+    state.start_draining(deadline);
+    // Streams end by themselves at the deadline; a little longer lets their last status out.
+    while state.active_streams() > 0 && Instant::now() < deadline + Duration::from_millis(500) {
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    let _ = stop_tx.send(true);
+    let grpc = grpc
+        .await
+        .map_err(|e| Error::Internal(format!("gRPC task: {e}")))?;
+    grpc.map_err(|e| Error::Internal(format!("gRPC server: {e}")))?;
+    let http = http
+        .await
+        .map_err(|e| Error::Internal(format!("HTTP task: {e}")))?;
+    http.map_err(|e| Error::io("HTTP server", e))?;
+    tracing::info!("stopped");
+    Ok(())
+}
+
+async fn bind(addr: std::net::SocketAddr, what: &str) -> Result<TcpListener> {
+    TcpListener::bind(addr)
+        .await
+        .map_err(|e| Error::io(format!("{what} address {addr}"), e))
+}
+
+fn load(config: &ServerConfig) -> Result<AppState> {
+    if config.databases.is_empty() {
+        return Err(Error::invalid("no database to serve"));
+    }
+    let session = SessionConfig {
+        intra_threads: config.intra_threads.max(1),
+        ..SessionConfig::default()
+    };
+    let models = ModelSet::load(&config.models, &session)?;
+    let mut databases = BTreeMap::new();
+    for (name, path) in &config.databases {
+        if name.is_empty() {
+            return Err(Error::invalid(format!(
+                "{}: a database needs a name",
+                path.display()
+            )));
+        }
+        if databases.contains_key(name) {
+            return Err(Error::invalid(format!(
+                "database name {name:?} given twice"
+            )));
+        }
+        if !path.is_file() {
+            return Err(Error::NotFound(format!(
+                "database {name}: no file {}",
+                path.display()
+            )));
+        }
+        let served = ServedDatabase::load(name, path, models.clone())?;
+        tracing::info!("database {name}: {}", path.display());
+        databases.insert(name.clone(), Arc::new(served));
+    }
+    let default = match &config.default_database {
+        Some(name) if databases.contains_key(name) => name.clone(),
+        Some(name) => {
+            return Err(Error::NotFound(format!(
+                "default database {name:?} is not served"
+            )))
+        }
+        None => config.databases[0].0.clone(),
+    };
+    let pool = ComputePool::new(config.compute_threads, config.compute_queue)?;
+    Ok(AppState::new(
+        databases,
+        default,
+        config.limits.clone(),
+        pool,
+    ))
+}
+
+/// Runs every model once per database (a second of quiet noise with a word), so the first
+/// stream does not pay for ONNX Runtime's first runs.
+async fn warm(state: &Arc<AppState>) -> Result<()> {
+    for served in state.databases.values() {
+        let served = served.clone();
+        state
+            .pool
+            .run(move || -> Result<()> {
+                let samples: Vec<f32> = (0..24_000)
+                    .map(|i| 1e-3 * ((i % 97) as f32 / 97.0 - 0.5))
+                    .collect();
+                let speech = Speech {
+                    samples,
+                    seconds: 1.5,
+                    words: vec![crate::corpus::Word {
+                        text: "hello".into(),
+                        start: 0.2,
+                        end: 0.6,
+                    }],
+                };
+                engine::generate(
+                    served.database(),
+                    &served.models,
+                    &speech,
+                    &OfflineConfig::default(),
+                )?;
+                Ok(())
+            })
+            .await??;
+    }
+    Ok(())
+}
+
+async fn shutdown_signal() {
+    let ctrl_c = tokio::signal::ctrl_c();
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{signal, SignalKind};
+        match signal(SignalKind::terminate()) {
+            Ok(mut term) => {
+                tokio::select! {
+                    _ = ctrl_c => {}
+                    _ = term.recv() => {}
+                }
+            }
+            Err(_) => {
+                let _ = ctrl_c.await;
+            }
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = ctrl_c.await;
+    }
+}
