@@ -3,15 +3,13 @@
 //! (`scripts/setup.sh` builds `models/default/synthetic.qpgdb` and exports the text encoder).
 
 mod real_data;
+mod speech_common;
 
-use indicatif::ProgressBar;
-use qpgesture::corpus::synth::{self, SynthOptions};
-use qpgesture::corpus::{read_wav, read_words};
+use qpgesture::corpus::read_wav;
 use qpgesture::database::{default_path, Database};
 use qpgesture::engine::{self, frames_for, Generation, OfflineConfig, Speech};
 use qpgesture::matching::matcher::{Ablation, Controls, Modality};
-use qpgesture::models::set::card_path;
-use qpgesture::models::{default_dir, ModelSet, Role, SessionConfig};
+use qpgesture::models::{default_dir, ModelSet, SessionConfig};
 use qpgesture::motion::{bvh, Motion, Quat};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -22,46 +20,19 @@ struct Defaults {
 }
 
 fn defaults() -> Option<Defaults> {
-    let text = card_path(&default_dir(), Role::TextEncoder);
-    let db = default_path();
-    for path in [&text, &db] {
-        if !path.is_file() {
-            eprintln!(
-                "skipped: {} is absent (made by scripts/setup.sh)",
-                path.display()
-            );
-            return None;
-        }
+    if !speech_common::defaults_present() {
+        return None;
     }
     Some(Defaults {
-        db: Database::open(&db).expect("default database"),
+        db: Database::open(default_path()).expect("default database"),
         models: ModelSet::load(default_dir(), &SessionConfig::default()).expect("default models"),
     })
 }
 
-/// One synthetic take of `seconds` from speaker seed `seed` (the default database is seed 1:
-/// other seeds have other sentences), as speech.
+/// A synthetic take as speech, and its WAV.
 fn synthetic_speech(dir: &Path, seed: u64, seconds: f64) -> (Speech, PathBuf) {
-    let out = dir.join(format!("speech-{seed}"));
-    let o = SynthOptions {
-        out: out.clone(),
-        minutes: seconds / 60.0,
-        seed,
-        takes: Some(1),
-        take_seconds: None,
-        jobs: 1,
-    };
-    synth::generate(&o, &ProgressBar::hidden())
-        .unwrap_or_else(|e| panic!("synth-corpus failed (is espeak-ng installed?): {e}"));
-    let wav = std::fs::read_dir(&out)
-        .expect("corpus dir")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .find(|p| p.extension().is_some_and(|x| x == "wav"))
-        .expect("a WAV");
+    let (wav, words) = speech_common::synthetic_take(dir, seed, seconds);
     let (samples, info) = read_wav(&wav).expect("wav");
-    let words = read_words(&wav.with_extension("TextGrid"))
-        .or_else(|_| read_words(&wav.with_extension("json")))
-        .expect("words");
     (
         Speech {
             samples,
@@ -328,7 +299,7 @@ fn generate_refuses_bad_input_with_a_clear_message() {
                 "--height".into(),
                 "Nose>1".into(),
             ],
-            "no joint",
+            "does not have",
         ),
         (
             vec![

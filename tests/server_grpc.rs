@@ -1,14 +1,13 @@
 //! The gRPC server end to end (issue 4): the release binary on port 0 and a tonic client.
 //! Skipped with a note when setup has not made the default database and text encoder.
 
-use indicatif::ProgressBar;
-use qpgesture::corpus::synth::{self, SynthOptions};
-use qpgesture::corpus::{read_wav, read_words, Word};
+mod speech_common;
+
+use qpgesture::corpus::{read_wav, Word};
 use qpgesture::database::{default_path, Database};
 use qpgesture::engine::{self, OfflineConfig, Speech};
 use qpgesture::matching::matcher::Controls;
-use qpgesture::models::set::card_path;
-use qpgesture::models::{default_dir, ModelSet, Role, SessionConfig};
+use qpgesture::models::{default_dir, ModelSet, SessionConfig};
 use qpgesture::server::proto as pb;
 use qpgesture::server::proto::gesture_service_client::GestureServiceClient;
 use std::io::{BufRead, BufReader};
@@ -20,17 +19,7 @@ use tokio_stream::wrappers::ReceiverStream;
 use tonic::Code;
 
 fn ready() -> bool {
-    let text = card_path(&default_dir(), Role::TextEncoder);
-    for path in [text, default_path()] {
-        if !path.is_file() {
-            eprintln!(
-                "skipped: {} is absent (made by scripts/setup.sh)",
-                path.display()
-            );
-            return false;
-        }
-    }
-    true
+    speech_common::defaults_present()
 }
 
 /// The release server as a child process, killed on drop.
@@ -120,28 +109,7 @@ impl Drop for Server {
 
 /// A synthetic take (speaker seed 5, not the database's): its WAV and words.
 fn take(dir: &Path, seconds: f64) -> (PathBuf, Vec<Word>) {
-    let out = dir.join("speech");
-    synth::generate(
-        &SynthOptions {
-            out: out.clone(),
-            minutes: seconds / 60.0,
-            seed: 5,
-            takes: Some(1),
-            take_seconds: None,
-            jobs: 1,
-        },
-        &ProgressBar::hidden(),
-    )
-    .unwrap_or_else(|e| panic!("synth-corpus failed (is espeak-ng installed?): {e}"));
-    let wav = std::fs::read_dir(&out)
-        .expect("dir")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .find(|p| p.extension().is_some_and(|x| x == "wav"))
-        .expect("wav");
-    let words = read_words(&wav.with_extension("TextGrid"))
-        .or_else(|_| read_words(&wav.with_extension("json")))
-        .expect("words");
-    (wav, words)
+    speech_common::synthetic_take(dir, 5, seconds)
 }
 
 /// The take's samples as 16 kHz PCM_S16LE bytes (what the test WAV holds, requantized).

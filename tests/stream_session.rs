@@ -2,29 +2,21 @@
 //! and seed, a stream fed in chunks gives `generate`'s codes and frames. Skipped with a note
 //! when setup has not made the default database and text encoder.
 
-use indicatif::ProgressBar;
-use qpgesture::corpus::synth::{self, SynthOptions};
-use qpgesture::corpus::{read_wav, read_words, Word};
+mod speech_common;
+
+use qpgesture::corpus::{read_wav, Word};
 use qpgesture::database::default_path;
 use qpgesture::engine::{self, OfflineConfig, Speech};
 use qpgesture::matching::matcher::Controls;
-use qpgesture::models::set::card_path;
-use qpgesture::models::{default_dir, ModelSet, Role, SessionConfig};
+use qpgesture::models::{default_dir, ModelSet, SessionConfig};
 use qpgesture::stream::{Encoding, FrameFormat, Output, ServedDatabase, Session, StreamSettings};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 fn served() -> Option<Arc<ServedDatabase>> {
-    let text = card_path(&default_dir(), Role::TextEncoder);
-    for path in [text, default_path()] {
-        if !path.is_file() {
-            eprintln!(
-                "skipped: {} is absent (made by scripts/setup.sh)",
-                path.display()
-            );
-            return None;
-        }
+    if !speech_common::defaults_present() {
+        return None;
     }
     let models = ModelSet::load(default_dir(), &SessionConfig::default()).expect("models");
     Some(Arc::new(
@@ -34,28 +26,7 @@ fn served() -> Option<Arc<ServedDatabase>> {
 
 /// A synthetic take (speaker seed 5): its WAV and words.
 fn take(dir: &Path, seconds: f64) -> (PathBuf, Vec<Word>) {
-    let out = dir.join("speech");
-    synth::generate(
-        &SynthOptions {
-            out: out.clone(),
-            minutes: seconds / 60.0,
-            seed: 5,
-            takes: Some(1),
-            take_seconds: None,
-            jobs: 1,
-        },
-        &ProgressBar::hidden(),
-    )
-    .unwrap_or_else(|e| panic!("synth-corpus failed (is espeak-ng installed?): {e}"));
-    let wav = std::fs::read_dir(&out)
-        .expect("dir")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .find(|p| p.extension().is_some_and(|x| x == "wav"))
-        .expect("wav");
-    let words = read_words(&wav.with_extension("TextGrid"))
-        .or_else(|_| read_words(&wav.with_extension("json")))
-        .expect("words");
-    (wav, words)
+    speech_common::synthetic_take(dir, 5, seconds)
 }
 
 /// Writes `samples` as a 16-bit WAV of `channels` identical channels at `rate`; returns the

@@ -1,10 +1,8 @@
 //! The matching controls and ablations as command-line flags (paper §4.2–4.3).
 
 use crate::database::Database;
-use crate::matching::matcher::{
-    Ablation, AudioMetric, Controls, FirstCode, HeightConstraint, ModalityWeights,
-    DEFAULT_FREQUENCY_WEIGHT,
-};
+use crate::matching::matcher::{Controls, DEFAULT_FREQUENCY_WEIGHT};
+use crate::stream::{ControlsRequest, HeightRequest};
 use crate::{Error, Result};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -75,40 +73,34 @@ impl ControlArgs {
         let heights = self
             .height
             .iter()
-            .map(|h| parse_height(h, &db.header().joints))
+            .map(|h| parse_height(h))
             .collect::<Result<Vec<_>>>()?;
-        Ok(Controls {
-            allowed: self.allow.clone(),
+        let request = ControlsRequest {
+            allowed: self.allow.clone().unwrap_or_default(),
             forbidden: self.forbid.clone(),
             heights,
-            weights: ModalityWeights {
-                pose: self.pose_weight,
-                audio: self.audio_weight,
-                text: self.text_weight,
-            },
-            frequency_weight: self.frequency_weight,
-            candidate_rank: self.candidate_rank,
-            seed: self.seed,
-            first_code: match self.first_code {
-                FirstCodeArg::Random => FirstCode::Random,
-                FirstCodeArg::MostFrequent => FirstCode::MostFrequent,
-            },
-            ablation: Ablation {
-                audio: !self.no_audio,
-                text: !self.no_text,
-                phase: !self.no_phase,
-                audio_metric: match self.audio_metric {
-                    AudioMetricArg::Levenshtein => AudioMetric::Levenshtein,
-                    AudioMetricArg::Cosine => AudioMetric::Cosine,
-                },
-                mismatched: self.mismatched,
-            },
-        })
+            pose_weight: Some(self.pose_weight),
+            audio_weight: Some(self.audio_weight),
+            text_weight: Some(self.text_weight),
+            frequency_weight: Some(self.frequency_weight),
+            candidate_rank: u32::try_from(self.candidate_rank)
+                .map_err(|_| Error::invalid("--candidate-rank is too large"))?,
+            first_code_most_frequent: self.first_code == FirstCodeArg::MostFrequent,
+            no_audio: self.no_audio,
+            no_text: self.no_text,
+            no_phase: self.no_phase,
+            audio_cosine: self.audio_metric == AudioMetricArg::Cosine,
+            mismatched: self.mismatched,
+        };
+        if self.allow.as_ref().is_some_and(Vec::is_empty) {
+            return Err(Error::invalid("--allow names no code"));
+        }
+        request.to_controls(self.seed, &db.header().joints)
     }
 }
 
-/// `LeftHand>120` or `LeftHand<80.5` against the database's joint names (case-insensitive).
-pub fn parse_height(text: &str, joints: &[String]) -> Result<HeightConstraint> {
+/// `LeftHand>120` or `LeftHand<80.5`; the joint is looked up when the database is known.
+pub fn parse_height(text: &str) -> Result<HeightRequest> {
     let (at, above) = match (text.find('>'), text.find('<')) {
         (Some(i), None) => (i, true),
         (None, Some(i)) => (i, false),
@@ -119,26 +111,13 @@ pub fn parse_height(text: &str, joints: &[String]) -> Result<HeightConstraint> {
         }
     };
     let (name, value) = (text[..at].trim(), text[at + 1..].trim());
-    let joint = joints
-        .iter()
-        .position(|j| j.eq_ignore_ascii_case(name))
-        .ok_or_else(|| {
-            Error::invalid(format!(
-                "height constraint {text:?}: no joint {name:?} (the database has {})",
-                joints.join(", ")
-            ))
-        })?;
-    let height: f32 = value
-        .parse()
-        .ok()
-        .filter(|h: &f32| h.is_finite())
-        .ok_or_else(|| {
-            Error::invalid(format!(
-                "height constraint {text:?}: {value:?} is not a finite number"
-            ))
-        })?;
-    Ok(HeightConstraint {
-        joint,
+    let height: f64 = value.parse().map_err(|_| {
+        Error::invalid(format!(
+            "height constraint {text:?}: {value:?} is not a number"
+        ))
+    })?;
+    Ok(HeightRequest {
+        joint: name.to_string(),
         height,
         above,
     })
@@ -148,16 +127,22 @@ pub fn parse_height(text: &str, joints: &[String]) -> Result<HeightConstraint> {
 mod tests {
     use super::*;
 
+    use crate::stream::request::height_constraint;
+
     #[test]
     fn heights_parse_both_ways_and_refuse_nonsense() {
         let joints = vec!["Spine".to_string(), "LeftHand".to_string()];
-        let h = parse_height("lefthand>1.5", &joints).expect("above");
+        let resolve = |text: &str| {
+            let h = parse_height(text)?;
+            height_constraint(&joints, &h.joint, h.height, h.above)
+        };
+        let h = resolve("lefthand>1.5").expect("above");
         assert_eq!((h.joint, h.height, h.above), (1, 1.5, true));
-        let h = parse_height("Spine < -2", &joints).expect("below");
+        let h = resolve("Spine < -2").expect("below");
         assert_eq!((h.joint, h.height, h.above), (0, -2.0, false));
-        assert!(parse_height("Nose>1", &joints).is_err());
-        assert!(parse_height("Spine>x", &joints).is_err());
-        assert!(parse_height("Spine>inf", &joints).is_err());
-        assert!(parse_height("Spine=1", &joints).is_err());
+        assert!(resolve("Nose>1").is_err());
+        assert!(resolve("Spine>x").is_err());
+        assert!(resolve("Spine>inf").is_err());
+        assert!(resolve("Spine=1").is_err());
     }
 }
