@@ -14,8 +14,8 @@
 
 use criterion::Criterion;
 use qpgesture::matching::matcher::{
-    pose_order_table, Ablation, Controls, MatchData, MatchParts, Matcher, Modality, State,
-    StepChoice, StepInput, CODE_FRAMES, NO_SENTENCE, PHASE_DIM, STEP_CODES,
+    pose_order_table, Ablation, Controls, MatchData, MatchIndex, MatchParts, Matcher, Modality,
+    State, StepChoice, StepInput, CODE_FRAMES, NO_SENTENCE, PHASE_DIM, STEP_CODES,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -399,6 +399,21 @@ fn time_steps(data: &MatchData, queries: &[Query], controls: &Controls, steps: u
     }
 }
 
+/// `steps` steps of a stream over `plain` and of one over `indexed` choose the same.
+fn same_choices(
+    plain: &MatchData,
+    indexed: &MatchData,
+    queries: &[Query],
+    controls: &Controls,
+    steps: usize,
+) {
+    let mut a = Stream::new(plain, queries, controls);
+    let mut b = Stream::new(indexed, queries, controls);
+    for i in 0..steps {
+        assert_eq!(a.step(controls), b.step(controls), "step {i}");
+    }
+}
+
 fn controls_for(variant: &str) -> Controls {
     let ablation = match variant {
         "full" => Ablation::default(),
@@ -528,7 +543,14 @@ fn main() {
     let benching = std::env::args().any(|a| a == "--bench");
     let t = Instant::now();
     let db = database();
-    let data = MatchData::new(db.parts()).expect("match data");
+    let plain = MatchData::new(db.parts()).expect("match data");
+    let built = t.elapsed().as_secs_f64();
+    // What `Database::match_data` hands out: the sliding audio index and the compact text,
+    // built and checked once per database.
+    let t_index = Instant::now();
+    let index = MatchIndex::build(&plain).expect("match index");
+    let data = plain.with_index(&index).expect("indexed match data");
+    let index_s = t_index.elapsed().as_secs_f64();
     let queries = queries(&db);
     let sentences = db.sentence_embeddings.len() / TEXT_DIM;
     let with_words = db.sentences.iter().filter(|&&s| s != NO_SENTENCE).count();
@@ -536,21 +558,36 @@ fn main() {
     println!(
         "synthetic database: {POSITIONS} positions in {} clips, {} frames ({:.2} h at 60 fps), \
          {codes_used} of {CODES} codes used, {sentences} distinct sentences, {with_words} positions \
-         with words; built in {:.1} s",
+         with words; built in {built:.1} s, index built and checked in {index_s:.2} s",
         db.clip_count,
         data.frame_count(),
         data.frame_count() as f64 / 60.0 / 3600.0,
-        t.elapsed().as_secs_f64()
     );
     if !benching {
         for v in VARIANTS {
-            let controls = controls_for(v);
-            let mut stream = Stream::new(&data, &queries, &controls);
-            for _ in 0..3 {
-                black_box(stream.step(&controls));
-            }
+            same_choices(&plain, &data, &queries, &controls_for(v), 3);
         }
         return;
+    }
+    // The indexed steps choose what the plain ones choose (src/matching/matcher/fast_path_tests.rs
+    // checks this on small databases; here on this one).
+    for v in VARIANTS {
+        same_choices(&plain, &data, &queries, &controls_for(v), 100);
+    }
+    println!("the indexed and the plain step chose the same over 100 steps of each variant");
+    let steps = std::env::var("QPGESTURE_BENCH_STEPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(TIMED_STEPS);
+    if std::env::var_os("QPGESTURE_BENCH_PLAIN").is_some() {
+        for v in VARIANTS {
+            let tm = time_steps(&plain, &queries, &controls_for(v), steps);
+            println!(
+                "RUST plain step {v:<10} over {steps} steps: p50 {:.1} µs  p99 {:.1} µs  max {:.1} µs  \
+                 mean {:.1} µs",
+                tm.p50_us, tm.p99_us, tm.max_us, tm.mean_us
+            );
+        }
     }
     let export_dir = std::env::var_os("QPGESTURE_BENCH_EXPORT");
     if let Some(dir) = &export_dir {
@@ -560,15 +597,15 @@ fn main() {
 
     let mut json = Vec::new();
     for v in VARIANTS {
-        let tm = time_steps(&data, &queries, &controls_for(v), TIMED_STEPS);
+        let tm = time_steps(&data, &queries, &controls_for(v), steps);
         println!(
-            "RUST step {v:<10} over {TIMED_STEPS} steps: p50 {:.1} µs  p99 {:.1} µs  max {:.1} µs  \
+            "RUST step {v:<10} over {steps} steps: p50 {:.1} µs  p99 {:.1} µs  max {:.1} µs  \
              mean {:.1} µs",
             tm.p50_us, tm.p99_us, tm.max_us, tm.mean_us
         );
         json.push(format!(
             "\"{v}\": {{\"p50_us\": {:.2}, \"p99_us\": {:.2}, \"max_us\": {:.2}, \"mean_us\": {:.2}, \
-             \"steps\": {TIMED_STEPS}}}",
+             \"steps\": {steps}}}",
             tm.p50_us, tm.p99_us, tm.max_us, tm.mean_us
         ));
     }

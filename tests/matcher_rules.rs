@@ -2,8 +2,8 @@
 
 use qpgesture::matching::matcher::{
     pose_order_table, Ablation, AudioMetric, Controls, FirstCode, HeightConstraint, MatchData,
-    MatchParts, Matcher, Modality, ModalityWeights, State, StepChoice, StepInput, NO_SENTENCE,
-    PHASE_DIM, STEP_FRAMES,
+    MatchIndex, MatchParts, Matcher, Modality, ModalityWeights, State, StepChoice, StepInput,
+    NO_SENTENCE, PHASE_DIM, STEP_FRAMES,
 };
 
 mod counting_alloc;
@@ -168,7 +168,15 @@ fn step(
         text,
         state: st,
     };
-    m.step(&data, &input, controls).unwrap()
+    let choice = m.step(&data, &input, controls).unwrap();
+    // The indexed data (sliding audio, compact text) must choose the same.
+    let index = MatchIndex::build(&data).unwrap();
+    let indexed = db.data().with_index(&index).unwrap();
+    let fast = Matcher::new(&indexed)
+        .step(&indexed, &input, controls)
+        .unwrap();
+    assert_eq!(choice, fast, "the indexed step chose otherwise");
+    choice
 }
 
 /// Pose ranks: prev 0 at the origin, code k at (k, 0).
@@ -773,7 +781,14 @@ fn first_code_most_frequent() {
 #[test]
 fn a_step_allocates_nothing() {
     let (db, _, _, context) = audio_and_text();
-    let data = db.data();
+    let index = MatchIndex::build(&db.data()).unwrap();
+    for data in [db.data(), db.data().with_index(&index).unwrap()] {
+        steps_allocate_nothing(&data, &context);
+    }
+}
+
+fn steps_allocate_nothing(data: &MatchData, context: &[f32]) {
+    let data = *data;
     let mut m = Matcher::new(&data);
     let capacity = m.scratch_capacity();
     let variants = [
@@ -809,14 +824,14 @@ fn a_step_allocates_nothing() {
     let input = StepInput {
         audio_window: &QUERY,
         audio_features: None,
-        text: Some(&context),
+        text: Some(context),
         state: &st,
     };
     m.step(&data, &input, &variants[0]).unwrap();
     let before = allocations();
     for i in 0..40 {
         let controls = &variants[i % variants.len()];
-        let text = if i % 3 == 0 { None } else { Some(&context[..]) };
+        let text = if i % 3 == 0 { None } else { Some(context) };
         let input = StepInput {
             audio_window: &QUERY,
             audio_features: None,

@@ -12,6 +12,7 @@
 //! numbers (any `V` up to 135, for example a projection), and leaves both out (`None`) when it
 //! does not support the ablation. Only the pages of the two compared candidates are read per step.
 
+use super::audio_index::AudioIndex;
 use super::text_store::{self, CompactTextParts};
 use super::{CODE_FRAMES, MAX_VELOCITY_DIM, PHASE_DIM, STEP_CODES, STEP_FRAMES};
 use crate::{Error, Result};
@@ -75,6 +76,7 @@ pub struct MatchData<'a> {
     sentence_count: usize,
     frame_count: usize,
     compact_text: Option<CompactTextParts<'a>>,
+    audio_index: Option<&'a AudioIndex>,
 }
 
 fn check_len(what: &str, got: usize, rows: usize, width: usize) -> Result<()> {
@@ -194,6 +196,7 @@ impl<'a> MatchData<'a> {
             sentence_count,
             frame_count,
             compact_text: None,
+            audio_index: None,
         })
     }
 
@@ -210,6 +213,20 @@ impl<'a> MatchData<'a> {
 
     pub fn compact_text(&self) -> Option<&CompactTextParts<'a>> {
         self.compact_text.as_ref()
+    }
+
+    /// The same data with the sliding audio index, which the audio step then uses (the same
+    /// distances and positions, see `sliding.rs`). Checks the index against the windows once.
+    pub fn with_audio_index(self, index: &'a AudioIndex) -> Result<Self> {
+        index.check(&self)?;
+        Ok(MatchData {
+            audio_index: Some(index),
+            ..self
+        })
+    }
+
+    pub fn audio_index(&self) -> Option<&'a AudioIndex> {
+        self.audio_index
     }
 
     pub fn parts(&self) -> &MatchParts<'a> {

@@ -12,19 +12,24 @@
 //! (the audio candidate, or the better-ranked of two of one modality).
 
 mod audio;
+mod audio_index;
 mod candidates;
 mod controls;
 mod data;
+mod index;
 mod phase;
 mod pose;
 mod rank;
+mod sliding;
 mod state;
 mod step;
 mod text;
 mod text_store;
 
+pub use audio_index::{AudioIndex, MAX_SLIDING_WINDOW};
 pub use controls::{Ablation, AudioMetric, Controls, FirstCode, HeightConstraint, ModalityWeights};
 pub use data::{MatchData, MatchParts, NO_SENTENCE};
+pub use index::MatchIndex;
 pub use phase::{phase_distance, velocity_distance};
 pub use pose::pose_order_table;
 pub use state::State;
@@ -151,5 +156,7 @@ impl StepChoice {
     }
 }
 
+#[cfg(test)]
+mod fast_path_tests;
 #[cfg(test)]
 mod tests;

@@ -7,6 +7,7 @@ use super::data::MatchData;
 use super::phase::{phase_distance, velocity_distance};
 use super::pose::{frequency_order, ranks_from_order};
 use super::rank::{ranks_f32, ranks_u32};
+use super::sliding::{sliding_min, SlidingScratch};
 use super::state::{rng_for, RNG_MISMATCHED};
 use super::text::text_min;
 use super::{Candidate, Modality, StepChoice, StepInput, STEP_CODES};
@@ -39,6 +40,8 @@ pub struct Matcher {
     pub(super) order: Vec<u32>,
     pub(super) buckets: Vec<u32>,
     pub(super) masks: QueryMasks,
+    /// Scratch of the sliding audio pass, when the data has an audio index (else empty).
+    pub(super) sliding: SlidingScratch,
 }
 
 impl Matcher {
@@ -62,6 +65,7 @@ impl Matcher {
             order: Vec::new(),
             buckets: Vec::new(),
             masks: QueryMasks::new(),
+            sliding: SlidingScratch::default(),
         };
         m.fit(data);
         m
@@ -85,6 +89,7 @@ impl Matcher {
             + self.score.capacity()
             + self.order.capacity()
             + self.buckets.capacity()
+            + self.sliding.capacity()
     }
 
     fn fit(&mut self, data: &MatchData) {
@@ -116,6 +121,9 @@ impl Matcher {
         let buckets = MAX_QUERY_LEN.max(data.window()) + 2;
         if self.buckets.len() != buckets {
             self.buckets = vec![0; buckets];
+        }
+        if let Some(index) = data.audio_index() {
+            self.sliding.fit(index);
         }
         let frequency = data.parts().frequency;
         let source = (frequency.as_ptr() as usize, frequency.len());
@@ -216,14 +224,25 @@ impl Matcher {
                             data.window()
                         )));
                     }
-                    self.masks.set_query(input.audio_window)?;
-                    levenshtein_min(
-                        data,
-                        &self.masks,
-                        eligible,
-                        &mut self.audio_dist_u32,
-                        &mut self.audio_pos,
-                    )?;
+                    if let Some(index) = data.audio_index() {
+                        sliding_min(
+                            index,
+                            input.audio_window,
+                            restricted.then_some(segment_ok.as_slice()),
+                            &mut self.sliding,
+                            &mut self.audio_dist_u32,
+                            &mut self.audio_pos,
+                        )?;
+                    } else {
+                        self.masks.set_query(input.audio_window)?;
+                        levenshtein_min(
+                            data,
+                            &self.masks,
+                            eligible,
+                            &mut self.audio_dist_u32,
+                            &mut self.audio_pos,
+                        )?;
+                    }
                     ranks_u32(
                         &self.audio_dist_u32,
                         allowed,
