@@ -76,21 +76,13 @@ impl AudioIndex {
             return Err(Error::invalid("audio sequence longer than u32::MAX"));
         }
         let c = data.codebook_size();
-        let mut code_starts = vec![0u32; c + 1];
-        for p in (0..n).filter(|&p| data.has_step(p)) {
-            code_starts[data.code(p) as usize + 1] += 1;
-        }
-        for i in 0..c {
-            code_starts[i + 1] += code_starts[i];
-        }
-        let mut fill: Vec<u32> = code_starts[..c].to_vec();
-        let mut by_code = vec![[0u32; 2]; code_starts[c] as usize];
-        for p in (0..n).filter(|&p| data.has_step(p)) {
-            let slot = &mut fill[data.code(p) as usize];
-            // Positions and starts fit in u32: MatchData::new and the check above.
-            by_code[*slot as usize] = [p as u32, starts[p] as u32];
-            *slot += 1;
-        }
+        // Positions and starts fit in u32: MatchData::new and the check above.
+        let (code_starts, by_code) = group_by_code(
+            c,
+            (0..n)
+                .filter(|&p| data.has_step(p))
+                .map(|p| (data.code(p), [p as u32, starts[p] as u32])),
+        );
         Ok(AudioIndex {
             window: w,
             codebook_size: c,
@@ -113,8 +105,7 @@ impl AudioIndex {
     }
     /// The positions holding `code` where a full step starts, with their windows' starts.
     pub(super) fn positions_of(&self, code: usize) -> &[[u32; 2]] {
-        let (a, b) = (self.code_starts[code], self.code_starts[code + 1]);
-        &self.by_code[a as usize..b as usize]
+        of_code(&self.code_starts, &self.by_code, code)
     }
 
     /// Whether this indexes exactly `data`'s windows, codes and full steps (one pass over the
@@ -137,9 +128,7 @@ impl AudioIndex {
             || !sorted
             || padded < w - 1
             || !(padded - (w - 1)).is_multiple_of(SLIDING_LANES)
-            || self.code_starts.len() != c + 1
-            || self.code_starts.windows(2).any(|s| s[0] > s[1])
-            || self.code_starts[c] as usize != self.by_code.len()
+            || !valid_starts(&self.code_starts, c, self.by_code.len())
             || self
                 .sequence
                 .iter()
@@ -178,4 +167,40 @@ impl AudioIndex {
         }
         Ok(())
     }
+}
+
+/// Groups `(code, entry)` pairs by code (codes below `c`), keeping their order within a code:
+/// the entries of code k are `entries[starts[k]..starts[k + 1]]`.
+pub(super) fn group_by_code(
+    c: usize,
+    items: impl Iterator<Item = (u32, [u32; 2])> + Clone,
+) -> (Vec<u32>, Vec<[u32; 2]>) {
+    let mut starts = vec![0u32; c + 1];
+    for (code, _) in items.clone() {
+        starts[code as usize + 1] += 1;
+    }
+    for i in 0..c {
+        starts[i + 1] += starts[i];
+    }
+    let mut fill: Vec<u32> = starts[..c].to_vec();
+    let mut entries = vec![[0u32; 2]; starts[c] as usize];
+    for (code, entry) in items {
+        let slot = &mut fill[code as usize];
+        entries[*slot as usize] = entry;
+        *slot += 1;
+    }
+    (starts, entries)
+}
+
+/// The entries of `code` in a [`group_by_code`] layout.
+pub(super) fn of_code<'a>(starts: &[u32], entries: &'a [[u32; 2]], code: usize) -> &'a [[u32; 2]] {
+    &entries[starts[code] as usize..starts[code + 1] as usize]
+}
+
+/// Whether `starts` is a valid [`group_by_code`] layout of `len` entries over `c` codes.
+pub(super) fn valid_starts(starts: &[u32], c: usize, len: usize) -> bool {
+    starts.len() == c + 1
+        && starts[0] == 0
+        && starts.windows(2).all(|s| s[0] <= s[1])
+        && starts[c] as usize == len
 }

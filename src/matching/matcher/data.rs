@@ -13,6 +13,7 @@
 //! does not support the ablation. Only the pages of the two compared candidates are read per step.
 
 use super::audio_index::AudioIndex;
+use super::text_index::TextIndex;
 use super::text_store::{self, CompactTextParts};
 use super::{CODE_FRAMES, MAX_VELOCITY_DIM, PHASE_DIM, STEP_CODES, STEP_FRAMES};
 use crate::{Error, Result};
@@ -77,6 +78,7 @@ pub struct MatchData<'a> {
     frame_count: usize,
     compact_text: Option<CompactTextParts<'a>>,
     audio_index: Option<&'a AudioIndex>,
+    text_index: Option<&'a TextIndex>,
 }
 
 fn check_len(what: &str, got: usize, rows: usize, width: usize) -> Result<()> {
@@ -197,6 +199,7 @@ impl<'a> MatchData<'a> {
             frame_count,
             compact_text: None,
             audio_index: None,
+            text_index: None,
         })
     }
 
@@ -227,6 +230,20 @@ impl<'a> MatchData<'a> {
 
     pub fn audio_index(&self) -> Option<&'a AudioIndex> {
         self.audio_index
+    }
+
+    /// The same data with its positions with words listed by code, which the compact text pass
+    /// then uses (the same distances and positions, see `text_index.rs`). Checks it once.
+    pub fn with_text_index(self, index: &'a TextIndex) -> Result<Self> {
+        index.check(&self)?;
+        Ok(MatchData {
+            text_index: Some(index),
+            ..self
+        })
+    }
+
+    pub fn text_index(&self) -> Option<&'a TextIndex> {
+        self.text_index
     }
 
     pub fn parts(&self) -> &MatchParts<'a> {

@@ -3,15 +3,17 @@
 
 use super::audio_index::AudioIndex;
 use super::data::MatchData;
+use super::text_index::TextIndex;
 use super::text_store::CompactText;
 use crate::Result;
 
-/// The sliding audio index (when the windows are narrow enough for it) and the compact text.
-/// Neither changes a step's choice; both make it faster.
+/// The sliding audio index (when the windows are narrow enough for it), the compact text and
+/// the positions with words by code. None changes a step's choice; all make it faster.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MatchIndex {
     pub audio: Option<AudioIndex>,
     pub text: CompactText,
+    pub text_positions: TextIndex,
 }
 
 impl MatchIndex {
@@ -21,6 +23,7 @@ impl MatchIndex {
         Ok(MatchIndex {
             audio: AudioIndex::build(data).ok(),
             text: CompactText::build(p.sentence_embeddings, p.text_dim)?,
+            text_positions: TextIndex::build(data),
         })
     }
 }
@@ -29,7 +32,9 @@ impl<'a> MatchData<'a> {
     /// The same data with `index` attached, each part checked against the data
     /// ([`with_audio_index`](Self::with_audio_index), [`with_compact_text`](Self::with_compact_text)).
     pub fn with_index(self, index: &'a MatchIndex) -> Result<Self> {
-        let data = self.with_compact_text(index.text.parts())?;
+        let data = self
+            .with_compact_text(index.text.parts())?
+            .with_text_index(&index.text_positions)?;
         match &index.audio {
             Some(audio) => data.with_audio_index(audio),
             None => Ok(data),

@@ -16,6 +16,7 @@ mod audio_index;
 mod candidates;
 mod controls;
 mod data;
+mod dot_i8;
 mod index;
 mod phase;
 mod pose;
@@ -24,6 +25,7 @@ mod sliding;
 mod state;
 mod step;
 mod text;
+mod text_index;
 mod text_store;
 
 pub use audio_index::{AudioIndex, MAX_SLIDING_WINDOW};
@@ -34,6 +36,7 @@ pub use phase::{phase_distance, velocity_distance};
 pub use pose::pose_order_table;
 pub use state::State;
 pub use step::Matcher;
+pub use text_index::TextIndex;
 pub use text_store::{CompactText, CompactTextParts, MAX_COMPACT_DIM};
 
 /// Codes emitted per step (paper: 4 codes, 32 frames, 0.533 s at 60 fps).

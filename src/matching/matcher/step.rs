@@ -36,6 +36,8 @@ pub struct Matcher {
     pub(super) text_pos: Vec<u32>,
     pub(super) text_rank: Vec<u32>,
     pub(super) sentence_dist: Vec<f32>,
+    /// One bit per sentence: its exact text distance is in `sentence_dist` (compact text pass).
+    pub(super) sentence_scored: Vec<u64>,
     pub(super) score: Vec<f64>,
     pub(super) order: Vec<u32>,
     pub(super) buckets: Vec<u32>,
@@ -61,6 +63,7 @@ impl Matcher {
             text_pos: Vec::new(),
             text_rank: Vec::new(),
             sentence_dist: Vec::new(),
+            sentence_scored: Vec::new(),
             score: Vec::new(),
             order: Vec::new(),
             buckets: Vec::new(),
@@ -86,6 +89,7 @@ impl Matcher {
             + self.text_pos.capacity()
             + self.text_rank.capacity()
             + self.sentence_dist.capacity()
+            + self.sentence_scored.capacity()
             + self.score.capacity()
             + self.order.capacity()
             + self.buckets.capacity()
@@ -115,6 +119,7 @@ impl Matcher {
         }
         if self.sentence_dist.len() != data.sentence_count() {
             self.sentence_dist = vec![0.0; data.sentence_count()];
+            self.sentence_scored = vec![0; data.sentence_count().div_ceil(64)];
         }
         // A Levenshtein distance is at most the longer string's length; one more bucket holds
         // the codes never seen.
@@ -282,11 +287,23 @@ impl Matcher {
 
         // Step 3: text counts only with a context and a database position that has words.
         let text_on = match (ablation.text, input.text) {
+            // The text index lists only positions where a full step starts: without restricting
+            // controls all of them are eligible, and the check per position can go.
+            (true, Some(query)) if data.text_index().is_some() && !restricted => text_min(
+                data,
+                query,
+                |_| true,
+                &mut self.sentence_dist,
+                &mut self.sentence_scored,
+                &mut self.text_dist,
+                &mut self.text_pos,
+            )?,
             (true, Some(query)) => text_min(
                 data,
                 query,
                 eligible,
                 &mut self.sentence_dist,
+                &mut self.sentence_scored,
                 &mut self.text_dist,
                 &mut self.text_pos,
             )?,

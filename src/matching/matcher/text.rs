@@ -30,11 +30,15 @@
 //! the first position reaching it. Once a code has an exact distance, positions beyond it
 //! (`L_s >` that distance) are skipped on the same grounds. A sentence marked f32-only
 //! (NaN scale, or longer than 2⁴⁰) has `L_s = −∞`, `U_s = ∞`: always re-scored, never bounding.
+//! With a [`TextIndex`](super::TextIndex) the second part runs per code over its listed
+//! positions instead, bounded up front by one exact distance (see `text_index::code_minima`).
 //! The bounds `R_s`, `N_s` are re-derived from the f32 embeddings when the compact parts are
 //! attached, so none of this rests on the file.
 
 use super::audio::{dot, norm};
 use super::data::{MatchData, NO_SENTENCE};
+use super::dot_i8::{dot4_i8_dispatch, dot_i8};
+use super::text_index::code_minima;
 use super::text_store::{round_up, CompactTextParts, MAX_COMPACT_DIM, MAX_NORM};
 use crate::matching::levenshtein::NO_POSITION;
 use crate::{Error, Result};
@@ -42,12 +46,15 @@ use crate::{Error, Result};
 /// Fills `sentence_dist` (one per deduplicated sentence), then the per-code minimum. Codes with
 /// no eligible position that has words get `f32::INFINITY` and [`NO_POSITION`]. Returns whether
 /// any code has a text distance. With compact sentences `sentence_dist` holds the first pass's
-/// approximations instead; the per-code result is the same (see the module's notes).
+/// approximations instead; the per-code result is the same (see the module's notes). With a
+/// [`TextIndex`](super::TextIndex) as well, only the positions it lists can be eligible (a step's
+/// are: they start a full step), and `scored` marks the sentences scored exactly.
 pub(crate) fn text_min(
     data: &MatchData,
     query: &[f32],
     eligible: impl Fn(usize) -> bool,
     sentence_dist: &mut [f32],
+    scored: &mut [u64],
     dist: &mut [f32],
     pos: &mut [u32],
 ) -> Result<bool> {
@@ -71,6 +78,7 @@ pub(crate) fn text_min(
             query_norm,
             &eligible,
             sentence_dist,
+            scored,
             dist,
             pos,
         ) {
@@ -105,74 +113,13 @@ pub(crate) fn text_min(
     Ok(any)
 }
 
-/// [`dot4_i8`] compiled for AVX2, where the CPU has it (the baseline x86-64 target has no
-/// widening byte multiply, and the integer sums are the same either way).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn dot4_i8_avx2(q: &[i8], s: [&[i8]; 4]) -> [i32; 4] {
-    dot4_i8(q, s)
-}
-
-/// [`dot4_i8`] on AVX2 when `avx2` (the CPU's support, detected once per step).
-#[inline]
-fn dot4_i8_dispatch(avx2: bool, q: &[i8], s: [&[i8]; 4]) -> [i32; 4] {
-    #[cfg(target_arch = "x86_64")]
-    if avx2 {
-        // SAFETY: `avx2` comes from `is_x86_feature_detected!("avx2")` on this CPU.
-        return unsafe { dot4_i8_avx2(q, s) };
-    }
-    let _ = avx2;
-    dot4_i8(q, s)
-}
-
-/// Four exact integer dot products in one pass over `q` (|codes| ≤ 128, d ≤ 4096: no overflow).
-#[inline(always)]
-fn dot4_i8(q: &[i8], s: [&[i8]; 4]) -> [i32; 4] {
-    let mut acc = [[0i32; 16]; 4];
-    let n = q.len() / 16 * 16;
-    let lanes = q[..n]
-        .chunks_exact(16)
-        .zip(s[0][..n].chunks_exact(16))
-        .zip(s[1][..n].chunks_exact(16))
-        .zip(s[2][..n].chunks_exact(16))
-        .zip(s[3][..n].chunks_exact(16));
-    for ((((x, y0), y1), y2), y3) in lanes {
-        for j in 0..16 {
-            let x = i32::from(x[j]);
-            acc[0][j] += x * i32::from(y0[j]);
-            acc[1][j] += x * i32::from(y1[j]);
-            acc[2][j] += x * i32::from(y2[j]);
-            acc[3][j] += x * i32::from(y3[j]);
-        }
-    }
-    std::array::from_fn(|k| {
-        let tail: i32 = q[n..]
-            .iter()
-            .zip(&s[k][n..])
-            .map(|(&x, &y)| i32::from(x) * i32::from(y))
-            .sum();
-        acc[k].iter().sum::<i32>() + tail
-    })
-}
-
-fn dot_i8(q: &[i8], s: &[i8]) -> i32 {
-    q.iter()
-        .zip(s)
-        .map(|(&x, &y)| i32::from(x) * i32::from(y))
-        .sum()
-}
-
 const U: f64 = 1.0 / 16_777_216.0; // 2⁻²⁴
 const TINY: f64 = 8.271806125530277e-25; // 2⁻⁸⁰
 
-/// The largest f32 not above `x`.
-fn round_down(x: f64) -> f32 {
-    let y = x as f32;
-    if f64::from(y) > x {
-        y.next_down()
-    } else {
-        y
-    }
+/// An f32 not above `x` (for |x| < 2¹⁰⁰), without a branch: `x` lowered by more than the
+/// rounding to f32 can add (2⁻²⁴ relative for normal numbers, 2⁻¹⁵⁰ below them).
+fn below(x: f64) -> f32 {
+    (x - x.abs() * (1.0 / 4_194_304.0) - 7.174648137343064e-43) as f32
 }
 
 /// The compact path; `None` when the query is outside the range the argument covers (the caller
@@ -186,6 +133,7 @@ fn compact_min(
     query_norm: f32,
     eligible: &impl Fn(usize) -> bool,
     sentence_dist: &mut [f32],
+    scored: &mut [u64],
     dist: &mut [f32],
     pos: &mut [u32],
 ) -> Option<bool> {
@@ -221,18 +169,37 @@ fn compact_min(
     let gamma = k * U / (1.0 - k * U);
     let scale = sigma / qn;
 
-    // First pass: L_s = a_s − e_s from the codes, four sentences at a time; e_max = max e_s.
-    let mut e_max = 0f64;
-    let mut lower = |i: i32, s: usize| -> f32 {
-        let (r, n) = (
-            f64::from(compact.residual_norms[s]),
-            f64::from(compact.norms[s]),
-        );
-        let sigma_s = compact.scales[s];
-        if sigma_s.is_nan() || !(n <= MAX_NORM && r <= MAX_NORM) {
-            return f32::NEG_INFINITY;
+    // First pass: the integer dots I_s, four sentences at a time, kept in `sentence_dist` as f32
+    // (exact: |I_s| ≤ 4096 · 127² < 2²⁴).
+    #[cfg(target_arch = "x86_64")]
+    let avx2 = std::arch::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    let avx2 = false;
+    let mut rows = compact.codes.chunks_exact(4 * d);
+    let mut outs = sentence_dist.chunks_exact_mut(4);
+    for (block, o) in (&mut rows).zip(&mut outs) {
+        let (s0, rest) = block.split_at(d);
+        let (s1, rest) = rest.split_at(d);
+        let (s2, s3) = rest.split_at(d);
+        let x = dot4_i8_dispatch(avx2, qc, [s0, s1, s2, s3]);
+        for (o, x) in o.iter_mut().zip(x) {
+            *o = x as f32;
         }
-        let a = 1.0 - scale * f64::from(sigma_s) * f64::from(i);
+    }
+    for (s, o) in rows.remainder().chunks_exact(d).zip(outs.into_remainder()) {
+        *o = dot_i8(qc, s) as f32;
+    }
+    // Then L_s = a_s − e_s, rounded down, and e_max = max e_s, without branches (so that the
+    // compiler vectorises the loop).
+    let mut e_max = 0f64;
+    let sentences = sentence_dist
+        .iter_mut()
+        .zip(compact.scales)
+        .zip(compact.residual_norms.iter().zip(compact.norms));
+    for ((o, &sigma_s), (&r, &n)) in sentences {
+        let (r, n) = (f64::from(r), f64::from(n));
+        let f32_only = sigma_s.is_nan() || !(n <= MAX_NORM && r <= MAX_NORM);
+        let a = 1.0 - scale * f64::from(sigma_s) * f64::from(*o);
         // Quantisation (Cauchy–Schwarz), the f32 path's rounding, the f64 evaluation of a_s.
         let e = r
             + t * (n + r)
@@ -240,27 +207,26 @@ fn compact_min(
             + 2.0 * U * (1.0 + 2.0 * n)
             + TINY
             + 1e-12 * (1.0 + a.abs() + (1.0 + t) * (n + r));
-        e_max = e_max.max(e);
-        round_down(a - e)
-    };
-    #[cfg(target_arch = "x86_64")]
-    let avx2 = std::arch::is_x86_feature_detected!("avx2");
-    #[cfg(not(target_arch = "x86_64"))]
-    let avx2 = false;
-    let mut rows = compact.codes.chunks_exact(4 * d);
-    let mut outs = sentence_dist.chunks_exact_mut(4);
-    for (b, (block, o)) in (&mut rows).zip(&mut outs).enumerate() {
-        let (s0, rest) = block.split_at(d);
-        let (s1, rest) = rest.split_at(d);
-        let (s2, s3) = rest.split_at(d);
-        let x = dot4_i8_dispatch(avx2, qc, [s0, s1, s2, s3]);
-        for (j, (o, x)) in o.iter_mut().zip(x).enumerate() {
-            *o = lower(x, 4 * b + j);
-        }
+        e_max = e_max.max(if f32_only { 0.0 } else { e });
+        *o = if f32_only {
+            f32::NEG_INFINITY
+        } else {
+            below(a - e)
+        };
     }
-    let done = sentence_dist.len() / 4 * 4;
-    for (j, s) in rows.remainder().chunks_exact(d).enumerate() {
-        sentence_dist[done + j] = lower(dot_i8(qc, s), done + j);
+
+    if let Some(index) = data.text_index() {
+        let exact =
+            |s: usize| 1.0 - dot(query, &p.sentence_embeddings[s * d..(s + 1) * d]) / query_norm;
+        return Some(code_minima(
+            index,
+            exact,
+            eligible,
+            sentence_dist,
+            scored,
+            dist,
+            pos,
+        ));
     }
 
     // Per code the smallest finite L_s; then U*_c = that + 2 e_max (≥ U_s of that sentence,

@@ -179,6 +179,7 @@ mod tests {
     use super::super::data::{MatchData, MatchParts, NO_SENTENCE};
     use super::super::pose::pose_order_table;
     use super::super::text::text_min;
+    use super::super::text_index::TextIndex;
     use super::super::PHASE_DIM;
     use super::CompactText;
     use rand::{Rng, SeedableRng};
@@ -313,9 +314,12 @@ mod tests {
         let data = db.data();
         let compact = CompactText::build(&db.embeddings, db.d).unwrap();
         let fast = data.with_compact_text(compact.parts()).unwrap();
+        let positions = TextIndex::build(&data);
+        let listed = fast.with_text_index(&positions).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let (c, s) = (db.c, data.sentence_count());
         let (mut sd, mut d1, mut p1) = (vec![0.0; s], vec![0.0; c], vec![0; c]);
+        let mut sc = vec![0u64; s.div_ceil(64)];
         let (mut d2, mut p2) = (vec![0.0; c], vec![0; c]);
         let mut found = 0;
         for _ in 0..queries {
@@ -329,12 +333,14 @@ mod tests {
                 .map(|p| data.has_step(p) && rng.random_bool(keep))
                 .collect();
             let eligible = |p: usize| mask[p];
-            let a = text_min(&data, &q, eligible, &mut sd, &mut d1, &mut p1).unwrap();
-            let b = text_min(&fast, &q, eligible, &mut sd, &mut d2, &mut p2).unwrap();
+            let a = text_min(&data, &q, eligible, &mut sd, &mut sc, &mut d1, &mut p1).unwrap();
+            let b = text_min(&fast, &q, eligible, &mut sd, &mut sc, &mut d2, &mut p2).unwrap();
             assert_eq!(a, b);
             assert_eq!(p1, p2);
             let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&d1), bits(&d2));
+            let b = text_min(&listed, &q, eligible, &mut sd, &mut sc, &mut d2, &mut p2).unwrap();
+            assert_eq!((a, &p1, bits(&d1)), (b, &p2, bits(&d2)));
             found += p1.iter().filter(|&&p| p != u32::MAX).count();
         }
         assert!(found > queries, "too few codes with a text distance");
