@@ -5,7 +5,7 @@
 
 use super::format::{cast, parse, Plain, SectionEntry};
 use super::header::{Header, FORMAT_NAME};
-use crate::matching::matcher::{MatchData, MatchParts};
+use crate::matching::matcher::{MatchData, MatchIndex, MatchParts};
 use crate::models::{ModelSet, Role};
 use crate::motion::{bvh, Motion, Pose, Skeleton};
 use crate::{Error, Result};
@@ -71,6 +71,9 @@ pub struct Database {
     map: Storage,
     header: Header,
     spans: Spans,
+    /// The matcher's precomputed index (sliding audio, compact text), built from the map at
+    /// open; `None` only while opening.
+    index: Option<MatchIndex>,
 }
 
 impl Database {
@@ -119,11 +122,12 @@ impl Database {
             ));
         }
         let spans = spans(&what, &header)?;
-        let db = Database {
+        let mut db = Database {
             path: path.to_path_buf(),
             map,
             header,
             spans,
+            index: None,
         };
         // Every slice is cast once here, so `parts` cannot fail later.
         db.try_parts()?;
@@ -139,6 +143,8 @@ impl Database {
                 format!("the header counts (positions, frames, sentences) {said:?}, the sections hold {found:?}"),
             ));
         }
+        let index = MatchIndex::build(&data).map_err(|e| Error::mismatch(&what, e.to_string()))?;
+        db.index = Some(index);
         Ok(db)
     }
 
@@ -161,9 +167,15 @@ impl Database {
         self.try_parts().unwrap_or_else(|_| self.empty_parts())
     }
 
-    /// The checked matcher view ([`MatchData::new`], O(positions + codes²)).
+    /// The checked matcher view ([`MatchData::new`], O(positions + codes²)) with the index built
+    /// at open, which makes a step several times faster without changing its choice.
     pub fn match_data(&self) -> Result<MatchData<'_>> {
-        MatchData::new(self.try_parts()?)
+        let data = MatchData::new(self.try_parts()?)?;
+        Ok(match &self.index {
+            // Built from these very sections at open, and the map is read-only.
+            Some(index) => data.with_own_index(index),
+            None => data,
+        })
     }
 
     /// The skeleton and the corpus mean pose (the header's one-frame BVH).

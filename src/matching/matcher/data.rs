@@ -13,6 +13,7 @@
 //! does not support the ablation. Only the pages of the two compared candidates are read per step.
 
 use super::audio_index::AudioIndex;
+use super::index::MatchIndex;
 use super::text_index::TextIndex;
 use super::text_store::{self, CompactTextParts};
 use super::{CODE_FRAMES, MAX_VELOCITY_DIM, PHASE_DIM, STEP_CODES, STEP_FRAMES};
@@ -244,6 +245,16 @@ impl<'a> MatchData<'a> {
 
     pub fn text_index(&self) -> Option<&'a TextIndex> {
         self.text_index
+    }
+
+    /// All of `index`, unchecked (see `MatchData::with_own_index`).
+    pub(super) fn attach(self, index: &'a MatchIndex) -> Self {
+        MatchData {
+            compact_text: Some(index.text.parts()),
+            audio_index: index.audio.as_ref(),
+            text_index: Some(&index.text_positions),
+            ..self
+        }
     }
 
     pub fn parts(&self) -> &MatchParts<'a> {

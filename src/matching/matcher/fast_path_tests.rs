@@ -234,6 +234,9 @@ fn same_stream(db: &Db, seed: u64, variant: usize, steps: usize) -> usize {
     let index = MatchIndex::build(&plain).unwrap();
     assert_eq!(index.audio.is_some(), db.w <= super::MAX_SLIDING_WINDOW);
     let fast = db.data().with_index(&index).unwrap();
+    // What `Database::match_data` hands out: the same index attached without the checks.
+    let own = db.data().with_own_index(&index);
+    let mut own_matcher = Matcher::new(&own);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let controls = controls(&mut rng, db.c, variant);
     let (mut slow_matcher, mut fast_matcher) = (Matcher::new(&plain), Matcher::new(&fast));
@@ -275,6 +278,10 @@ fn same_stream(db: &Db, seed: u64, variant: usize, steps: usize) -> usize {
         match (slow, quick) {
             (Ok(slow), Ok(quick)) => {
                 assert_eq!(slow, quick, "seed {seed} variant {variant} step {step}");
+                if step % 10 == 0 {
+                    let again = own_matcher.step(&own, &input, &controls).unwrap();
+                    assert_eq!(again, quick, "seed {seed} variant {variant} step {step}");
+                }
                 state = state.advance(&plain, &slow).unwrap();
             }
             (Err(_), Err(_)) => return step,

@@ -40,4 +40,10 @@ impl<'a> MatchData<'a> {
             None => Ok(data),
         }
     }
+
+    /// [`with_index`](Self::with_index) without the checks (one pass over the windows and one
+    /// over the sentence embeddings), for an index built from this same data by its owner.
+    pub(crate) fn with_own_index(self, index: &'a MatchIndex) -> Self {
+        self.attach(index)
+    }
 }
