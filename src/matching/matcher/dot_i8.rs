@@ -41,16 +41,82 @@ fn dot4_i8_avx2(q: &[i8], s: [&[i8]; 4]) -> [i32; 4] {
     std::array::from_fn(|k| sums[k] + dot_i8(&q[n..], &s[k][n..]))
 }
 
-/// [`dot4_i8`] on AVX2 when `avx2` (the CPU's support, detected once per step).
-#[inline]
-pub(super) fn dot4_i8_dispatch(avx2: bool, q: &[i8], s: [&[i8]; 4]) -> [i32; 4] {
-    #[cfg(target_arch = "x86_64")]
-    if avx2 {
-        // SAFETY: `avx2` comes from `is_x86_feature_detected!("avx2")` on this CPU.
-        return unsafe { dot4_i8_avx2(q, s) };
+/// The widest integer dot the CPU runs, detected once per step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum DotLevel {
+    Portable,
+    Avx2,
+    /// AVX-512 with VNNI: 64 byte products summed into i32 in one instruction.
+    Vnni,
+}
+
+impl DotLevel {
+    pub(super) fn detect() -> DotLevel {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            if has!("avx512f") && has!("avx512bw") && has!("avx512vnni") {
+                return DotLevel::Vnni;
+            }
+            if has!("avx2") {
+                return DotLevel::Avx2;
+            }
+        }
+        DotLevel::Portable
     }
-    let _ = avx2;
+}
+
+/// [`dot4_i8`] at `level` (which must come from [`DotLevel::detect`], or be lower).
+#[inline]
+pub(super) fn dot4_i8_dispatch(level: DotLevel, q: &[i8], s: [&[i8]; 4]) -> [i32; 4] {
+    #[cfg(target_arch = "x86_64")]
+    match level {
+        // SAFETY: `detect` found AVX-512 F, BW and VNNI on this CPU.
+        DotLevel::Vnni => return unsafe { dot4_i8_vnni(q, s) },
+        // SAFETY: `detect` found AVX2 (or more) on this CPU.
+        DotLevel::Avx2 => return unsafe { dot4_i8_avx2(q, s) },
+        DotLevel::Portable => {}
+    }
+    let _ = level;
     dot4_i8(q, s)
+}
+
+/// [`dot4_i8`] with AVX-512 VNNI: `vpdpbusd` multiplies unsigned by signed bytes, so the query's
+/// codes are moved to 0..=255 (`q + 128`, a flip of the sign bit) and 128 · Σ s taken off again,
+/// Σ s coming from the same instruction with a vector of ones. Exact: |Σ (q + 128) s| ≤
+/// 4096 · 255 · 128 < 2³¹.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx512vnni")]
+fn dot4_i8_vnni(q: &[i8], s: [&[i8]; 4]) -> [i32; 4] {
+    use std::arch::x86_64::{
+        _mm512_dpbusd_epi32, _mm512_loadu_si512, _mm512_reduce_add_epi32, _mm512_set1_epi8,
+        _mm512_setzero_si512, _mm512_xor_si512,
+    };
+    if s.iter().any(|x| x.len() < q.len()) {
+        return dot4_i8(q, s);
+    }
+    let n = q.len() / 64 * 64;
+    let (flip, ones) = (_mm512_set1_epi8(-128), _mm512_set1_epi8(1));
+    let mut acc = [_mm512_setzero_si512(); 4];
+    let mut sums = [_mm512_setzero_si512(); 4];
+    for i in (0..n).step_by(64) {
+        // SAFETY: i + 64 ≤ n ≤ the length of q and of every s[k] (checked above); the load has
+        // no alignment requirement.
+        let x = unsafe { _mm512_loadu_si512(q.as_ptr().add(i).cast()) };
+        let x = _mm512_xor_si512(x, flip);
+        for ((acc, sum), s) in acc.iter_mut().zip(sums.iter_mut()).zip(s) {
+            // SAFETY: as above.
+            let y = unsafe { _mm512_loadu_si512(s.as_ptr().add(i).cast()) };
+            *acc = _mm512_dpbusd_epi32(*acc, x, y);
+            *sum = _mm512_dpbusd_epi32(*sum, ones, y);
+        }
+    }
+    let mut out = [0i32; 4];
+    for (k, out) in out.iter_mut().enumerate() {
+        *out = _mm512_reduce_add_epi32(acc[k]) - 128 * _mm512_reduce_add_epi32(sums[k])
+            + dot_i8(&q[n..], &s[k][n..]);
+    }
+    out
 }
 
 /// Four exact integer dot products in one pass over `q` (|codes| ≤ 128, d ≤ 4096: no overflow).
@@ -85,7 +151,7 @@ pub(super) fn dot_i8(q: &[i8], s: &[i8]) -> i32 {
 
 #[cfg(test)]
 mod tests {
-    use super::{dot4_i8, dot4_i8_dispatch, dot_i8};
+    use super::{dot4_i8, dot4_i8_dispatch, dot_i8, DotLevel};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -94,19 +160,32 @@ mod tests {
     #[test]
     fn four_integer_dots_equal_the_plain_sums() {
         let mut rng = ChaCha8Rng::seed_from_u64(5);
-        for d in [1, 15, 16, 17, 40, 384, 385] {
+        for d in [1, 15, 16, 17, 40, 63, 64, 65, 130, 384, 385] {
+            // The extremes too: a query code of ±127 against ±127 (or −128) everywhere.
             let v = |rng: &mut ChaCha8Rng| -> Vec<i8> {
-                (0..d).map(|_| rng.random_range(-127..=127)).collect()
+                (0..d)
+                    .map(|_| match rng.random_range(0..4) {
+                        0 => 127,
+                        1 => -127,
+                        _ => rng.random_range(-127..=127),
+                    })
+                    .collect()
             };
             let q = v(&mut rng);
             let s: Vec<Vec<i8>> = (0..4).map(|_| v(&mut rng)).collect();
             let rows = [&s[0][..], &s[1], &s[2], &s[3]];
             let want: [i32; 4] = std::array::from_fn(|k| dot_i8(&q, rows[k]));
             assert_eq!(dot4_i8(&q, rows), want, "d {d}");
-            for avx2 in [false, true] {
-                #[cfg(target_arch = "x86_64")]
-                let avx2 = avx2 && std::arch::is_x86_feature_detected!("avx2");
-                assert_eq!(dot4_i8_dispatch(avx2, &q, rows), want, "d {d}");
+            for level in [DotLevel::Portable, DotLevel::Avx2, DotLevel::Vnni] {
+                let top = DotLevel::detect();
+                let usable = match top {
+                    DotLevel::Vnni => true,
+                    DotLevel::Avx2 => level != DotLevel::Vnni,
+                    DotLevel::Portable => level == DotLevel::Portable,
+                };
+                if usable {
+                    assert_eq!(dot4_i8_dispatch(level, &q, rows), want, "d {d} {level:?}");
+                }
             }
         }
     }

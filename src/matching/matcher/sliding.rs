@@ -101,13 +101,29 @@ fn distances_avx2(eq: &mut [u16], m: usize, w: usize) {
     distances(eq, m, w)
 }
 
-/// [`distances`] on AVX2 where the CPU has it; the results are the same integers either way.
+/// [`distances`] compiled for AVX-512 (32 u16 lanes a register).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw")]
+fn distances_avx512(eq: &mut [u16], m: usize, w: usize) {
+    distances(eq, m, w)
+}
+
+/// [`distances`] on AVX-512 or AVX2 where the CPU has it; the results are the same integers
+/// either way.
 fn distances_dispatch(eq: &mut [u16], m: usize, w: usize) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked on the line above.
-        unsafe { distances_avx2(eq, m, w) };
-        return;
+    {
+        use std::arch::is_x86_feature_detected as has;
+        if has!("avx512f") && has!("avx512bw") {
+            // SAFETY: the CPU supports AVX-512 F and BW, checked on the line above.
+            unsafe { distances_avx512(eq, m, w) };
+            return;
+        }
+        if has!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked on the line above.
+            unsafe { distances_avx2(eq, m, w) };
+            return;
+        }
     }
     distances(eq, m, w)
 }
@@ -155,8 +171,8 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    /// Both compiled forms (portable and, where the CPU has it, AVX2) against the textbook
-    /// programme, for every start of random sequences over small alphabets.
+    /// The compiled forms (portable, the dispatched one, and AVX2 where the CPU has it) against
+    /// the textbook programme, for every start of random sequences over small alphabets.
     #[test]
     fn lane_distances_equal_the_dynamic_programme() {
         let mut rng = ChaCha8Rng::seed_from_u64(11);
@@ -181,13 +197,24 @@ mod tests {
                         .fold(0u16, |a, i| a | (1 << i))
                 })
                 .collect();
-            let (mut portable, mut dispatched) = (masks.clone(), masks);
-            distances(&mut portable, m, w);
-            distances_dispatch(&mut dispatched, m, w);
+            let mut results = Vec::new();
+            let mut run = |f: &dyn Fn(&mut [u16])| {
+                let mut eq = masks.clone();
+                f(&mut eq);
+                results.push(eq);
+            };
+            run(&|eq| distances(eq, m, w));
+            run(&|eq| distances_dispatch(eq, m, w));
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked on the line above.
+                run(&|eq| unsafe { super::distances_avx2(eq, m, w) });
+            }
             for e in 0..len + 1 - w {
                 let want = levenshtein_dp(&query, &text[e..e + w]);
-                assert_eq!(u32::from(portable[e]), want, "m {m} w {w} start {e}");
-                assert_eq!(u32::from(dispatched[e]), want, "m {m} w {w} start {e}");
+                for got in &results {
+                    assert_eq!(u32::from(got[e]), want, "m {m} w {w} start {e}");
+                }
             }
         }
     }

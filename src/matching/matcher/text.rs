@@ -37,7 +37,7 @@
 
 use super::audio::{dot, norm};
 use super::data::{MatchData, NO_SENTENCE};
-use super::dot_i8::{dot4_i8_dispatch, dot_i8};
+use super::dot_i8::{dot4_i8_dispatch, dot_i8, DotLevel};
 use super::text_index::code_minima;
 use super::text_store::{round_up, CompactTextParts, MAX_COMPACT_DIM, MAX_NORM};
 use crate::matching::levenshtein::NO_POSITION;
@@ -171,17 +171,14 @@ fn compact_min(
 
     // First pass: the integer dots I_s, four sentences at a time, kept in `sentence_dist` as f32
     // (exact: |I_s| ≤ 4096 · 127² < 2²⁴).
-    #[cfg(target_arch = "x86_64")]
-    let avx2 = std::arch::is_x86_feature_detected!("avx2");
-    #[cfg(not(target_arch = "x86_64"))]
-    let avx2 = false;
+    let level = DotLevel::detect();
     let mut rows = compact.codes.chunks_exact(4 * d);
     let mut outs = sentence_dist.chunks_exact_mut(4);
     for (block, o) in (&mut rows).zip(&mut outs) {
         let (s0, rest) = block.split_at(d);
         let (s1, rest) = rest.split_at(d);
         let (s2, s3) = rest.split_at(d);
-        let x = dot4_i8_dispatch(avx2, qc, [s0, s1, s2, s3]);
+        let x = dot4_i8_dispatch(level, qc, [s0, s1, s2, s3]);
         for (o, x) in o.iter_mut().zip(x) {
             *o = x as f32;
         }
