@@ -2,15 +2,22 @@
 //! 108,000 code positions in clips of 20–80, 512 codes, 9-symbol audio windows over a 102,400
 //! alphabet, 384-d text over deduplicated sentences, 16-d phase per frame, 135-d signatures.
 //!
+//! The matcher runs on the data as `Database::match_data` hands it out: with the
+//! [`MatchIndex`] (sliding audio index, compact text) built once. Before timing, the first 100
+//! steps of each variant are checked to choose what the plain data (no index) chooses.
+//!
 //! Besides criterion's estimates it times 2,000 single steps itself (a stream advancing through
 //! varied queries) and prints p50 / p99 per step for the full step (audio + text + phase, the
 //! default controls), audio only and text only. The matcher is single-threaded: one core.
+//! `QPGESTURE_BENCH_STEPS=N` times N steps instead; `QPGESTURE_BENCH_PLAIN=1` also times the
+//! plain data (the path without an index), for a before/after in one run.
 //!
 //! With `QPGESTURE_BENCH_EXPORT=DIR` it writes the database, the queries, the states the stream
 //! passed through, Rust's choices and its timings to DIR as `.npy` / JSON, for
 //! `bench/authors_loop.py` (see bench/README.md). `bash bench/run_step_comparison.sh` runs both.
 //!
-//! Run: `cargo bench --bench matching_step`
+//! Run: `cargo bench --bench matching_step` (`-- NAME` runs criterion only on the variants whose
+//! name contains NAME; `-- none` skips it).
 
 use criterion::Criterion;
 use qpgesture::matching::matcher::{
@@ -549,8 +556,10 @@ fn main() {
     // built and checked once per database.
     let t_index = Instant::now();
     let index = MatchIndex::build(&plain).expect("match index");
-    let data = plain.with_index(&index).expect("indexed match data");
     let index_s = t_index.elapsed().as_secs_f64();
+    let t_check = Instant::now();
+    let data = plain.with_index(&index).expect("indexed match data");
+    let check_s = t_check.elapsed().as_secs_f64();
     let queries = queries(&db);
     let sentences = db.sentence_embeddings.len() / TEXT_DIM;
     let with_words = db.sentences.iter().filter(|&&s| s != NO_SENTENCE).count();
@@ -558,7 +567,8 @@ fn main() {
     println!(
         "synthetic database: {POSITIONS} positions in {} clips, {} frames ({:.2} h at 60 fps), \
          {codes_used} of {CODES} codes used, {sentences} distinct sentences, {with_words} positions \
-         with words; built in {built:.1} s, index built and checked in {index_s:.2} s",
+         with words; built in {built:.1} s; matcher index built in {index_s:.2} s, checked in \
+         {check_s:.2} s",
         db.clip_count,
         data.frame_count(),
         data.frame_count() as f64 / 60.0 / 3600.0,
