@@ -20,10 +20,11 @@ impl MatchIndex {
     /// One pass over the windows and one over the sentence embeddings.
     pub fn build(data: &MatchData) -> Result<MatchIndex> {
         let p = data.parts();
+        let text = CompactText::build(p.sentence_embeddings, p.text_dim)?;
         Ok(MatchIndex {
             audio: AudioIndex::build(data).ok(),
-            text: CompactText::build(p.sentence_embeddings, p.text_dim)?,
-            text_positions: TextIndex::build(data),
+            text_positions: TextIndex::build(data, &text.parts()),
+            text,
         })
     }
 }

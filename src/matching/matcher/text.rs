@@ -116,10 +116,29 @@ pub(crate) fn text_min(
 const U: f64 = 1.0 / 16_777_216.0; // 2⁻²⁴
 const TINY: f64 = 8.271806125530277e-25; // 2⁻⁸⁰
 
-/// An f32 not above `x` (for |x| < 2¹⁰⁰), without a branch: `x` lowered by more than the
-/// rounding to f32 can add (2⁻²⁴ relative for normal numbers, 2⁻¹⁵⁰ below them).
+/// The query-independent parts of `e_s` (see the module notes) for a sentence of `d` numbers with
+/// scale `sigma_s`, residual bound `r` and length bound `n`: `e_s ≤ E₀ + t E₁ + 10⁻¹² |a_s|`, with
+/// t = ‖ρ‖/‖q‖ the query's share, for `[E₀, E₁]` (rounded up); E₀ = ∞ for a sentence scored in
+/// f32 only.
+pub(super) fn error_terms(sigma_s: f32, r: f32, n: f32, d: usize) -> [f32; 2] {
+    let (r, n) = (f64::from(r), f64::from(n));
+    if sigma_s.is_nan() || !(n <= MAX_NORM && r <= MAX_NORM) {
+        return [f32::INFINITY, 0.0];
+    }
+    let k = (d + 22) as f64;
+    let gamma = k * U / (1.0 - k * U);
+    // Quantisation of the sentence (Cauchy–Schwarz), the f32 path's rounding, the f64
+    // evaluation of a_s; then the query's quantisation, per unit of t.
+    let e0 = r + 8.0 * gamma * n + 2.0 * U * (1.0 + 2.0 * n) + TINY + 1e-12 * (1.0 + n + r);
+    let e1 = (n + r) * (1.0 + 1e-12);
+    [round_up(e0), round_up(e1)]
+}
+
+/// An f32 not above `x`, without a branch: `x` lowered by more than rounding to the nearest f32
+/// can raise it (2⁻²⁴ relative for normal numbers, 2⁻¹⁵⁰ below them), and by less than 2⁻²² |x|
+/// in all, which the margin of U*_c below allows for.
 fn below(x: f64) -> f32 {
-    (x - x.abs() * (1.0 / 4_194_304.0) - 7.174648137343064e-43) as f32
+    (x - x.abs() * (1.0 / 8_388_608.0) - 7.174648137343064e-43) as f32
 }
 
 /// The compact path; `None` when the query is outside the range the argument covers (the caller
@@ -163,10 +182,8 @@ fn compact_min(
         rr += r * r;
     }
     let qc = &*qc;
-    // ‖ρ‖ / ‖q‖, rounded up; γ_{d+22}.
+    // ‖ρ‖ / ‖q‖, rounded up.
     let t = rr.sqrt() * (1.0 + 1e-9) / (qn * (1.0 - 1e-9));
-    let k = (d + 22) as f64;
-    let gamma = k * U / (1.0 - k * U);
     let scale = sigma / qn;
 
     // First pass: the integer dots I_s, four sentences at a time, kept in `sentence_dist` as f32
@@ -186,33 +203,26 @@ fn compact_min(
     for (s, o) in rows.remainder().chunks_exact(d).zip(outs.into_remainder()) {
         *o = dot_i8(qc, s) as f32;
     }
-    // Then L_s = a_s − e_s, rounded down, and e_max = max e_s, without branches (so that the
-    // compiler vectorises the loop).
-    let mut e_max = 0f64;
-    let sentences = sentence_dist
-        .iter_mut()
-        .zip(compact.scales)
-        .zip(compact.residual_norms.iter().zip(compact.norms));
-    for ((o, &sigma_s), (&r, &n)) in sentences {
-        let (r, n) = (f64::from(r), f64::from(n));
-        let f32_only = sigma_s.is_nan() || !(n <= MAX_NORM && r <= MAX_NORM);
-        let a = 1.0 - scale * f64::from(sigma_s) * f64::from(*o);
-        // Quantisation (Cauchy–Schwarz), the f32 path's rounding, the f64 evaluation of a_s.
-        let e = r
-            + t * (n + r)
-            + 8.0 * gamma * n
-            + 2.0 * U * (1.0 + 2.0 * n)
-            + TINY
-            + 1e-12 * (1.0 + a.abs() + (1.0 + t) * (n + r));
-        e_max = e_max.max(if f32_only { 0.0 } else { e });
-        *o = if f32_only {
-            f32::NEG_INFINITY
-        } else {
+    // Then L_s = a_s − e_s, rounded down, without branches (so that the compiler vectorises the
+    // loop), from the sentences' error terms: precomputed in the text index, or computed here.
+    let bound = |i: f32, sigma_s: f32, [e0, e1]: [f32; 2]| -> (f32, f64) {
+        let a = 1.0 - scale * f64::from(sigma_s) * f64::from(i);
+        let e = f64::from(e0) + t * f64::from(e1) + 1e-12 * a.abs();
+        let l = if e0.is_finite() {
             below(a - e)
+        } else {
+            f32::NEG_INFINITY
         };
-    }
-
+        (l, if e0.is_finite() { e } else { 0.0 })
+    };
     if let Some(index) = data.text_index() {
+        for ((o, &sigma_s), &terms) in sentence_dist
+            .iter_mut()
+            .zip(compact.scales)
+            .zip(index.error_terms())
+        {
+            *o = bound(*o, sigma_s, terms).0;
+        }
         let exact =
             |s: usize| 1.0 - dot(query, &p.sentence_embeddings[s * d..(s + 1) * d]) / query_norm;
         return Some(code_minima(
@@ -224,6 +234,16 @@ fn compact_min(
             dist,
             pos,
         ));
+    }
+    let mut e_max = 0f64;
+    let sentences = sentence_dist
+        .iter_mut()
+        .zip(compact.scales)
+        .zip(compact.residual_norms.iter().zip(compact.norms));
+    for ((o, &sigma_s), (&r, &n)) in sentences {
+        let (l, e) = bound(*o, sigma_s, error_terms(sigma_s, r, n, d));
+        *o = l;
+        e_max = e_max.max(e);
     }
 
     // Per code the smallest finite L_s; then U*_c = that + 2 e_max (≥ U_s of that sentence,

@@ -4,20 +4,25 @@
 
 use super::audio_index::{group_by_code, of_code, valid_starts};
 use super::data::{MatchData, NO_SENTENCE};
+use super::text::error_terms;
+use super::text_store::CompactTextParts;
 use crate::matching::levenshtein::NO_POSITION;
 use crate::{Error, Result};
 
 /// Per code, (position, sentence) for the positions that have words and where a full step
-/// starts, ascending. Owned; [`MatchData::with_text_index`] checks it against the data.
+/// starts, ascending; and per sentence the query-independent terms of its compact bound
+/// (`text::error_terms`). Owned; [`MatchData::with_text_index`] checks it against the data.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TextIndex {
     positions: usize,
     code_starts: Vec<u32>,
     by_code: Vec<[u32; 2]>,
+    error_terms: Vec<[f32; 2]>,
 }
 
 impl TextIndex {
-    pub fn build(data: &MatchData) -> TextIndex {
+    /// For `data` and its compact sentences.
+    pub fn build(data: &MatchData, compact: &CompactTextParts) -> TextIndex {
         let sentences = data.parts().sentences;
         let items = (0..data.positions())
             .filter(|&p| data.has_step(p) && sentences[p] != NO_SENTENCE)
@@ -27,7 +32,12 @@ impl TextIndex {
             positions: data.positions(),
             code_starts,
             by_code,
+            error_terms: terms(compact, data.parts().text_dim).collect(),
         }
+    }
+
+    pub(super) fn error_terms(&self) -> &[[f32; 2]] {
+        &self.error_terms
     }
 
     /// (position, sentence) of the positions holding `code`.
@@ -35,9 +45,20 @@ impl TextIndex {
         of_code(&self.code_starts, &self.by_code, code)
     }
 
-    /// Whether this lists exactly `data`'s positions with words and a full step, by code.
+    /// Whether this lists exactly `data`'s positions with words and a full step, by code, and
+    /// holds the error terms of its compact sentences (which must be attached).
     pub(super) fn check(&self, data: &MatchData) -> Result<()> {
         let bad = |m: String| Err(Error::mismatch("text index", m));
+        let Some(compact) = data.compact_text() else {
+            return bad("the compact sentences must be attached first".into());
+        };
+        let same_terms = self.error_terms.len() == data.sentence_count()
+            && terms(compact, data.parts().text_dim)
+                .zip(&self.error_terms)
+                .all(|(a, b)| a.map(f32::to_bits) == b.map(f32::to_bits));
+        if !same_terms {
+            return bad("error terms of other sentences".into());
+        }
         let c = data.codebook_size();
         let sentences = data.parts().sentences;
         if self.positions != data.positions()
@@ -72,6 +93,14 @@ impl TextIndex {
         }
         Ok(())
     }
+}
+
+fn terms<'a>(compact: &'a CompactTextParts, d: usize) -> impl Iterator<Item = [f32; 2]> + 'a {
+    compact
+        .scales
+        .iter()
+        .zip(compact.residual_norms.iter().zip(compact.norms))
+        .map(move |(&sigma, (&r, &n))| error_terms(sigma, r, n, d))
 }
 
 /// Per code, the smallest exact distance over its eligible listed positions and the first

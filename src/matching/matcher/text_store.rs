@@ -314,7 +314,7 @@ mod tests {
         let data = db.data();
         let compact = CompactText::build(&db.embeddings, db.d).unwrap();
         let fast = data.with_compact_text(compact.parts()).unwrap();
-        let positions = TextIndex::build(&data);
+        let positions = TextIndex::build(&data, &compact.parts());
         let listed = fast.with_text_index(&positions).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let (c, s) = (db.c, data.sentence_count());
