@@ -71,8 +71,29 @@ pub(crate) fn norm(x: &[f32]) -> f32 {
     dot(x, x).sqrt()
 }
 
+/// [`dot`] compiled for AVX2 where the CPU has it (`avx2`, detected once per step): the same
+/// operations in the same order (Rust never fuses a multiply and an add), hence the same bits,
+/// with the 8 partial sums in one register instead of two.
+#[inline]
+pub(crate) fn dot_dispatch(avx2: bool, a: &[f32], b: &[f32]) -> f32 {
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        // SAFETY: `avx2` comes from `is_x86_feature_detected!("avx2")` on this CPU.
+        return unsafe { dot_avx2(a, b) };
+    }
+    let _ = avx2;
+    dot(a, b)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn dot_avx2(a: &[f32], b: &[f32]) -> f32 {
+    dot(a, b)
+}
+
 /// The dot product over 8 independent partial sums, which the compiler turns into SIMD (a single
 /// running sum must stay sequential under IEEE rounding).
+#[inline]
 pub(crate) fn dot(a: &[f32], b: &[f32]) -> f32 {
     let mut acc = [0f32; 8];
     let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
@@ -97,5 +118,32 @@ pub(crate) fn cosine_distance(a: &[f32], a_norm: f32, b: &[f32]) -> f32 {
         1.0 - dot(a, b) / denom
     } else {
         1.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{dot, dot_dispatch};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The dispatched dot gives the portable one's bits (the text pass relies on it).
+    #[test]
+    fn dispatched_dot_has_the_same_bits() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        #[cfg(target_arch = "x86_64")]
+        let avx2 = std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx2 = false;
+        for d in [1, 7, 8, 9, 31, 384, 385, 1000] {
+            for _ in 0..50 {
+                let scale = [1e-6f32, 1.0, 1e6][rng.random_range(0..3)];
+                let a: Vec<f32> = (0..d)
+                    .map(|_| scale * rng.random_range(-1.0f32..1.0))
+                    .collect();
+                let b: Vec<f32> = (0..d).map(|_| rng.random_range(-1.0f32..1.0)).collect();
+                assert_eq!(dot(&a, &b).to_bits(), dot_dispatch(avx2, &a, &b).to_bits());
+            }
+        }
     }
 }

@@ -35,7 +35,7 @@
 //! The bounds `R_s`, `N_s` are re-derived from the f32 embeddings when the compact parts are
 //! attached, so none of this rests on the file.
 
-use super::audio::{dot, norm};
+use super::audio::{dot, dot_dispatch, norm};
 use super::data::{MatchData, NO_SENTENCE};
 use super::dot_i8::{dot4_i8_dispatch, dot_i8, DotLevel};
 use super::text_index::code_minima;
@@ -223,8 +223,15 @@ fn compact_min(
         {
             *o = bound(*o, sigma_s, terms).0;
         }
-        let exact =
-            |s: usize| 1.0 - dot(query, &p.sentence_embeddings[s * d..(s + 1) * d]) / query_norm;
+        // The f32 path's expression (`dot` in another register width gives the same bits).
+        #[cfg(target_arch = "x86_64")]
+        let avx2 = std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx2 = false;
+        let exact = |s: usize| {
+            let row = &p.sentence_embeddings[s * d..(s + 1) * d];
+            1.0 - dot_dispatch(avx2, query, row) / query_norm
+        };
         return Some(code_minima(
             index,
             exact,
