@@ -134,6 +134,46 @@ pub(super) fn error_terms(sigma_s: f32, r: f32, n: f32, d: usize) -> [f32; 2] {
     [round_up(e0), round_up(e1)]
 }
 
+/// `(L_s, e_s)` from the integer dot `i` (an f32 holding an integer), the sentence's scale and
+/// error terms, the query's scale σ_q / ‖q‖ and share t; `(−∞, 0)` for an f32-only sentence.
+#[inline(always)]
+fn lower_bound(scale: f64, t: f64, i: f32, sigma_s: f32, [e0, e1]: [f32; 2]) -> (f32, f64) {
+    let a = 1.0 - scale * f64::from(sigma_s) * f64::from(i);
+    let e = f64::from(e0) + t * f64::from(e1) + 1e-12 * a.abs();
+    let l = if e0.is_finite() {
+        below(a - e)
+    } else {
+        f32::NEG_INFINITY
+    };
+    (l, if e0.is_finite() { e } else { 0.0 })
+}
+
+/// Replaces each integer dot in `out` by its sentence's `L_s` ([`lower_bound`]).
+#[inline(always)]
+fn lower_bounds(out: &mut [f32], scales: &[f32], terms: &[[f32; 2]], scale: f64, t: f64) {
+    for ((o, &sigma_s), &terms) in out.iter_mut().zip(scales).zip(terms) {
+        *o = lower_bound(scale, t, *o, sigma_s, terms).0;
+    }
+}
+
+/// [`lower_bounds`] compiled for AVX-512 (8 f64 a register).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn lower_bounds_avx512(out: &mut [f32], scales: &[f32], terms: &[[f32; 2]], scale: f64, t: f64) {
+    lower_bounds(out, scales, terms, scale, t)
+}
+
+/// [`lower_bounds`] on AVX-512 where the CPU has it: the same f64 operations, wider.
+fn lower_bounds_dispatch(out: &mut [f32], scales: &[f32], terms: &[[f32; 2]], scale: f64, t: f64) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU supports AVX-512 F, checked on the line above.
+        unsafe { lower_bounds_avx512(out, scales, terms, scale, t) };
+        return;
+    }
+    lower_bounds(out, scales, terms, scale, t)
+}
+
 /// An f32 not above `x`, without a branch: `x` lowered by more than rounding to the nearest f32
 /// can raise it (2⁻²⁴ relative for normal numbers, 2⁻¹⁵⁰ below them), and by less than 2⁻²² |x|
 /// in all, which the margin of U*_c below allows for.
@@ -205,24 +245,9 @@ fn compact_min(
     }
     // Then L_s = a_s − e_s, rounded down, without branches (so that the compiler vectorises the
     // loop), from the sentences' error terms: precomputed in the text index, or computed here.
-    let bound = |i: f32, sigma_s: f32, [e0, e1]: [f32; 2]| -> (f32, f64) {
-        let a = 1.0 - scale * f64::from(sigma_s) * f64::from(i);
-        let e = f64::from(e0) + t * f64::from(e1) + 1e-12 * a.abs();
-        let l = if e0.is_finite() {
-            below(a - e)
-        } else {
-            f32::NEG_INFINITY
-        };
-        (l, if e0.is_finite() { e } else { 0.0 })
-    };
+    let bound = |i: f32, sigma_s: f32, terms: [f32; 2]| lower_bound(scale, t, i, sigma_s, terms);
     if let Some(index) = data.text_index() {
-        for ((o, &sigma_s), &terms) in sentence_dist
-            .iter_mut()
-            .zip(compact.scales)
-            .zip(index.error_terms())
-        {
-            *o = bound(*o, sigma_s, terms).0;
-        }
+        lower_bounds_dispatch(sentence_dist, compact.scales, index.error_terms(), scale, t);
         // The f32 path's expression (`dot` in another register width gives the same bits).
         #[cfg(target_arch = "x86_64")]
         let avx2 = std::arch::is_x86_feature_detected!("avx2");
