@@ -1,6 +1,6 @@
 //! Opening a database file: memory-mapped, checked once, handing out [`MatchParts`] that borrow
 //! the map in place (no copy; a 4-hour database opens in well under a second, the checksum pass
-//! being the main cost). [`Database::from_bytes`] does the same from bytes in memory (one copy,
+//! and building the matcher's index, about 0.15 s, being the main costs). [`Database::from_bytes`] does the same from bytes in memory (one copy,
 //! into aligned words), for a database embedded in the binary.
 
 use super::format::{cast, parse, Plain, SectionEntry};
