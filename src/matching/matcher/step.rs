@@ -287,9 +287,9 @@ impl Matcher {
 
         // Step 3: text counts only with a context and a database position that has words.
         let text_on = match (ablation.text, input.text) {
-            // The text index lists only positions where a full step starts: without restricting
+            // `text_min` counts only positions where a full step starts: without restricting
             // controls all of them are eligible, and the check per position can go.
-            (true, Some(query)) if data.text_index().is_some() && !restricted => text_min(
+            (true, Some(query)) if !restricted => text_min(
                 data,
                 query,
                 |_| true,

@@ -46,9 +46,10 @@ use crate::{Error, Result};
 /// Fills `sentence_dist` (one per deduplicated sentence), then the per-code minimum. Codes with
 /// no eligible position that has words get `f32::INFINITY` and [`NO_POSITION`]. Returns whether
 /// any code has a text distance. With compact sentences `sentence_dist` holds the first pass's
-/// approximations instead; the per-code result is the same (see the module's notes). With a
-/// [`TextIndex`](super::TextIndex) as well, only the positions it lists can be eligible (a step's
-/// are: they start a full step), and `scored` marks the sentences scored exactly.
+/// approximations instead; the per-code result is the same (see the module's notes). Only
+/// positions where a full step starts count, whatever `eligible` says of the others (a step's
+/// eligible positions all start one): the text index lists only those, and `scored` marks the
+/// sentences it has scored exactly.
 pub(crate) fn text_min(
     data: &MatchData,
     query: &[f32],
@@ -99,7 +100,7 @@ pub(crate) fn text_min(
     pos.fill(NO_POSITION);
     let mut any = false;
     for (position, (&code, &sentence)) in p.codes.iter().zip(p.sentences).enumerate() {
-        if sentence == NO_SENTENCE || !eligible(position) {
+        if sentence == NO_SENTENCE || p.has_step[position] == 0 || !eligible(position) {
             continue;
         }
         let x = sentence_dist[sentence as usize];
@@ -114,6 +115,9 @@ pub(crate) fn text_min(
 }
 
 const U: f64 = 1.0 / 16_777_216.0; // 2⁻²⁴
+/// The widest text whose integer dots (query codes ≤ 127, sentence codes ≥ −128) an f32 holds
+/// exactly: 1024 · 127 · 128 < 2²⁴. Wider texts take the f32 path.
+const MAX_F32_DOT_DIM: usize = 1024;
 const TINY: f64 = 8.271806125530277e-25; // 2⁻⁸⁰
 
 /// The query-independent parts of `e_s` (see the module notes) for a sentence of `d` numbers with
@@ -198,7 +202,7 @@ fn compact_min(
 ) -> Option<bool> {
     let p = data.parts();
     let d = p.text_dim;
-    if d > MAX_COMPACT_DIM {
+    if d > MAX_COMPACT_DIM.min(MAX_F32_DOT_DIM) {
         return None;
     }
     let qn = query
@@ -227,7 +231,7 @@ fn compact_min(
     let scale = sigma / qn;
 
     // First pass: the integer dots I_s, four sentences at a time, kept in `sentence_dist` as f32
-    // (exact: |I_s| ≤ 4096 · 127² < 2²⁴).
+    // (exact: |I_s| ≤ d · 127 · 128 < 2²⁴ for d ≤ MAX_F32_DOT_DIM).
     let level = DotLevel::detect();
     let mut rows = compact.codes.chunks_exact(4 * d);
     let mut outs = sentence_dist.chunks_exact_mut(4);
@@ -283,7 +287,7 @@ fn compact_min(
     dist.fill(f32::INFINITY);
     pos.fill(NO_POSITION);
     for (position, (&code, &sentence)) in p.codes.iter().zip(p.sentences).enumerate() {
-        if sentence == NO_SENTENCE || !eligible(position) {
+        if sentence == NO_SENTENCE || p.has_step[position] == 0 || !eligible(position) {
             continue;
         }
         let l = sentence_dist[sentence as usize];
@@ -304,7 +308,7 @@ fn compact_min(
     let mut any = false;
     let mut last = (usize::MAX, 0f32);
     for (position, (&code, &sentence)) in p.codes.iter().zip(p.sentences).enumerate() {
-        if sentence == NO_SENTENCE || !eligible(position) {
+        if sentence == NO_SENTENCE || p.has_step[position] == 0 || !eligible(position) {
             continue;
         }
         let s = sentence as usize;
