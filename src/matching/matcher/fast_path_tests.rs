@@ -11,6 +11,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 const TEXT_DIM: usize = 24;
+/// Wider than the compact text pass takes: the indexed data falls back to f32 text.
+const WIDE_TEXT_DIM: usize = 1100;
 const FEAT_DIM: usize = 3;
 const VEL_DIM: usize = 4;
 const SIG_DIM: usize = 3;
@@ -18,6 +20,8 @@ const SIG_DIM: usize = 3;
 struct Db {
     c: usize,
     w: usize,
+    /// Text width.
+    d: usize,
     codes: Vec<u32>,
     clips: Vec<u32>,
     has_step: Vec<u8>,
@@ -35,10 +39,8 @@ struct Db {
     heights: Vec<f32>,
 }
 
-fn unit(rng: &mut ChaCha8Rng) -> Vec<f32> {
-    let v: Vec<f32> = (0..TEXT_DIM)
-        .map(|_| rng.random_range(-1.0f32..1.0))
-        .collect();
+fn unit(rng: &mut ChaCha8Rng, d: usize) -> Vec<f32> {
+    let v: Vec<f32> = (0..d).map(|_| rng.random_range(-1.0f32..1.0)).collect();
     let n = v.iter().map(|x| x * x).sum::<f32>().sqrt();
     v.iter().map(|x| x / n).collect()
 }
@@ -47,16 +49,20 @@ fn unit(rng: &mut ChaCha8Rng) -> Vec<f32> {
 /// probability 0.4), windows over a small alphabet (many ties) that slide within a clip except
 /// at clamped clip edges and at random breaks, sentences that repeat, positions without words.
 fn db(seed: u64, c: usize, w: usize, positions: usize) -> Db {
+    db_with_text(seed, c, w, positions, TEXT_DIM)
+}
+
+fn db_with_text(seed: u64, c: usize, w: usize, positions: usize, d: usize) -> Db {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let alphabet = rng.random_range(3..40u32);
     let sentence_count = 150;
     let mut embeddings = Vec::new();
     for _ in 0..sentence_count {
-        embeddings.extend(unit(&mut rng));
+        embeddings.extend(unit(&mut rng, d));
     }
     // A few exact duplicates under other ids: equal distances for different sentences.
     for s in 0..10 {
-        let copy = embeddings[s * TEXT_DIM..(s + 1) * TEXT_DIM].to_vec();
+        let copy = embeddings[s * d..(s + 1) * d].to_vec();
         embeddings.extend(copy);
     }
     let signatures: Vec<f32> = (0..c * SIG_DIM)
@@ -65,6 +71,7 @@ fn db(seed: u64, c: usize, w: usize, positions: usize) -> Db {
     let mut db = Db {
         c,
         w,
+        d,
         codes: vec![],
         clips: vec![],
         has_step: vec![],
@@ -109,7 +116,7 @@ fn db(seed: u64, c: usize, w: usize, positions: usize) -> Db {
             sentence = match rng.random_range(0..10) {
                 0 => NO_SENTENCE,
                 1..=5 if sentence != NO_SENTENCE => sentence,
-                _ => rng.random_range(0..db.embeddings.len() / TEXT_DIM) as u32,
+                _ => rng.random_range(0..db.embeddings.len() / d) as u32,
             };
             db.sentences.push(sentence);
             db.first_frames.push((db.phase.len() / PHASE_DIM) as u32);
@@ -148,7 +155,7 @@ impl Db {
             audio_feature_dim: FEAT_DIM,
             sentences: &self.sentences,
             sentence_embeddings: &self.embeddings,
-            text_dim: TEXT_DIM,
+            text_dim: self.d,
             first_frames: &self.first_frames,
             phase: &self.phase,
             velocity_first: Some(&self.vel_first),
@@ -245,7 +252,7 @@ fn same_stream(db: &Db, seed: u64, variant: usize, steps: usize) -> usize {
     };
     assert_eq!(State::initial(&fast, &controls).ok(), Some(state));
     let positions = db.codes.len();
-    let sentences = db.embeddings.len() / TEXT_DIM;
+    let (d, sentences) = (db.d, db.embeddings.len() / db.d);
     for step in 0..steps {
         // Queries: a stored window or a random one; a stored sentence (exact ties), a fresh
         // direction, or none.
@@ -260,9 +267,9 @@ fn same_stream(db: &Db, seed: u64, variant: usize, steps: usize) -> usize {
             0 => None,
             1 => {
                 let s = rng.random_range(0..sentences);
-                Some(db.embeddings[s * TEXT_DIM..(s + 1) * TEXT_DIM].to_vec())
+                Some(db.embeddings[s * d..(s + 1) * d].to_vec())
             }
-            _ => Some(unit(&mut rng)),
+            _ => Some(unit(&mut rng, d)),
         };
         let features: Vec<f32> = (0..FEAT_DIM)
             .map(|_| rng.random_range(-1.0f32..1.0))
@@ -316,4 +323,14 @@ fn the_fast_step_chooses_the_same_at_other_window_widths() {
         compared += same_stream(&db, 2000 + seed, seed as usize, 150);
     }
     assert!(compared > 500, "only {compared} steps compared");
+}
+
+#[test]
+fn the_fast_step_chooses_the_same_with_text_too_wide_for_the_compact_pass() {
+    let mut compared = 0;
+    for seed in 30..33u64 {
+        let db = db_with_text(seed, 20, 9, 800, WIDE_TEXT_DIM);
+        compared += same_stream(&db, 3000 + seed, [0, 2, 1][seed as usize % 3], 60);
+    }
+    assert!(compared > 100, "only {compared} steps compared");
 }
