@@ -12,23 +12,31 @@
 //! (the audio candidate, or the better-ranked of two of one modality).
 
 mod audio;
+mod audio_index;
 mod candidates;
 mod controls;
 mod data;
+mod dot_i8;
+mod index;
 mod phase;
 mod pose;
 mod rank;
+mod sliding;
 mod state;
 mod step;
 mod text;
+mod text_index;
 mod text_store;
 
+pub use audio_index::{AudioIndex, MAX_SLIDING_WINDOW};
 pub use controls::{Ablation, AudioMetric, Controls, FirstCode, HeightConstraint, ModalityWeights};
 pub use data::{MatchData, MatchParts, NO_SENTENCE};
+pub use index::MatchIndex;
 pub use phase::{phase_distance, velocity_distance};
 pub use pose::pose_order_table;
 pub use state::State;
 pub use step::Matcher;
+pub use text_index::TextIndex;
 pub use text_store::{CompactText, CompactTextParts, MAX_COMPACT_DIM};
 
 /// Codes emitted per step (paper: 4 codes, 32 frames, 0.533 s at 60 fps).
@@ -151,5 +159,7 @@ impl StepChoice {
     }
 }
 
+#[cfg(test)]
+mod fast_path_tests;
 #[cfg(test)]
 mod tests;

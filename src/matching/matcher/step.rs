@@ -7,6 +7,7 @@ use super::data::MatchData;
 use super::phase::{phase_distance, velocity_distance};
 use super::pose::{frequency_order, ranks_from_order};
 use super::rank::{ranks_f32, ranks_u32};
+use super::sliding::{sliding_min, SlidingScratch};
 use super::state::{rng_for, RNG_MISMATCHED};
 use super::text::text_min;
 use super::{Candidate, Modality, StepChoice, StepInput, STEP_CODES};
@@ -35,10 +36,14 @@ pub struct Matcher {
     pub(super) text_pos: Vec<u32>,
     pub(super) text_rank: Vec<u32>,
     pub(super) sentence_dist: Vec<f32>,
+    /// One bit per sentence: its exact text distance is in `sentence_dist` (compact text pass).
+    pub(super) sentence_scored: Vec<u64>,
     pub(super) score: Vec<f64>,
     pub(super) order: Vec<u32>,
     pub(super) buckets: Vec<u32>,
     pub(super) masks: QueryMasks,
+    /// Scratch of the sliding audio pass, when the data has an audio index (else empty).
+    pub(super) sliding: SlidingScratch,
 }
 
 impl Matcher {
@@ -58,10 +63,12 @@ impl Matcher {
             text_pos: Vec::new(),
             text_rank: Vec::new(),
             sentence_dist: Vec::new(),
+            sentence_scored: Vec::new(),
             score: Vec::new(),
             order: Vec::new(),
             buckets: Vec::new(),
             masks: QueryMasks::new(),
+            sliding: SlidingScratch::default(),
         };
         m.fit(data);
         m
@@ -82,9 +89,11 @@ impl Matcher {
             + self.text_pos.capacity()
             + self.text_rank.capacity()
             + self.sentence_dist.capacity()
+            + self.sentence_scored.capacity()
             + self.score.capacity()
             + self.order.capacity()
             + self.buckets.capacity()
+            + self.sliding.capacity()
     }
 
     fn fit(&mut self, data: &MatchData) {
@@ -110,12 +119,16 @@ impl Matcher {
         }
         if self.sentence_dist.len() != data.sentence_count() {
             self.sentence_dist = vec![0.0; data.sentence_count()];
+            self.sentence_scored = vec![0; data.sentence_count().div_ceil(64)];
         }
         // A Levenshtein distance is at most the longer string's length; one more bucket holds
         // the codes never seen.
         let buckets = MAX_QUERY_LEN.max(data.window()) + 2;
         if self.buckets.len() != buckets {
             self.buckets = vec![0; buckets];
+        }
+        if let Some(index) = data.audio_index() {
+            self.sliding.fit(index);
         }
         let frequency = data.parts().frequency;
         let source = (frequency.as_ptr() as usize, frequency.len());
@@ -216,14 +229,25 @@ impl Matcher {
                             data.window()
                         )));
                     }
-                    self.masks.set_query(input.audio_window)?;
-                    levenshtein_min(
-                        data,
-                        &self.masks,
-                        eligible,
-                        &mut self.audio_dist_u32,
-                        &mut self.audio_pos,
-                    )?;
+                    if let Some(index) = data.audio_index() {
+                        sliding_min(
+                            index,
+                            input.audio_window,
+                            restricted.then_some(segment_ok.as_slice()),
+                            &mut self.sliding,
+                            &mut self.audio_dist_u32,
+                            &mut self.audio_pos,
+                        )?;
+                    } else {
+                        self.masks.set_query(input.audio_window)?;
+                        levenshtein_min(
+                            data,
+                            &self.masks,
+                            eligible,
+                            &mut self.audio_dist_u32,
+                            &mut self.audio_pos,
+                        )?;
+                    }
                     ranks_u32(
                         &self.audio_dist_u32,
                         allowed,
@@ -263,11 +287,23 @@ impl Matcher {
 
         // Step 3: text counts only with a context and a database position that has words.
         let text_on = match (ablation.text, input.text) {
+            // `text_min` counts only positions where a full step starts: without restricting
+            // controls all of them are eligible, and the check per position can go.
+            (true, Some(query)) if !restricted => text_min(
+                data,
+                query,
+                |_| true,
+                &mut self.sentence_dist,
+                &mut self.sentence_scored,
+                &mut self.text_dist,
+                &mut self.text_pos,
+            )?,
             (true, Some(query)) => text_min(
                 data,
                 query,
                 eligible,
                 &mut self.sentence_dist,
+                &mut self.sentence_scored,
                 &mut self.text_dist,
                 &mut self.text_pos,
             )?,

@@ -30,11 +30,15 @@
 //! the first position reaching it. Once a code has an exact distance, positions beyond it
 //! (`L_s >` that distance) are skipped on the same grounds. A sentence marked f32-only
 //! (NaN scale, or longer than 2⁴⁰) has `L_s = −∞`, `U_s = ∞`: always re-scored, never bounding.
+//! With a [`TextIndex`](super::TextIndex) the second part runs per code over its listed
+//! positions instead, bounded up front by one exact distance (see `text_index::code_minima`).
 //! The bounds `R_s`, `N_s` are re-derived from the f32 embeddings when the compact parts are
 //! attached, so none of this rests on the file.
 
-use super::audio::{dot, norm};
+use super::audio::{dot, dot_dispatch, norm};
 use super::data::{MatchData, NO_SENTENCE};
+use super::dot_i8::{dot4_i8_dispatch, dot_i8, DotLevel};
+use super::text_index::code_minima;
 use super::text_store::{round_up, CompactTextParts, MAX_COMPACT_DIM, MAX_NORM};
 use crate::matching::levenshtein::NO_POSITION;
 use crate::{Error, Result};
@@ -42,12 +46,16 @@ use crate::{Error, Result};
 /// Fills `sentence_dist` (one per deduplicated sentence), then the per-code minimum. Codes with
 /// no eligible position that has words get `f32::INFINITY` and [`NO_POSITION`]. Returns whether
 /// any code has a text distance. With compact sentences `sentence_dist` holds the first pass's
-/// approximations instead; the per-code result is the same (see the module's notes).
+/// approximations instead; the per-code result is the same (see the module's notes). Only
+/// positions where a full step starts count, whatever `eligible` says of the others (a step's
+/// eligible positions all start one): the text index lists only those, and `scored` marks the
+/// sentences it has scored exactly.
 pub(crate) fn text_min(
     data: &MatchData,
     query: &[f32],
     eligible: impl Fn(usize) -> bool,
     sentence_dist: &mut [f32],
+    scored: &mut [u64],
     dist: &mut [f32],
     pos: &mut [u32],
 ) -> Result<bool> {
@@ -71,6 +79,7 @@ pub(crate) fn text_min(
             query_norm,
             &eligible,
             sentence_dist,
+            scored,
             dist,
             pos,
         ) {
@@ -91,7 +100,7 @@ pub(crate) fn text_min(
     pos.fill(NO_POSITION);
     let mut any = false;
     for (position, (&code, &sentence)) in p.codes.iter().zip(p.sentences).enumerate() {
-        if sentence == NO_SENTENCE || !eligible(position) {
+        if sentence == NO_SENTENCE || p.has_step[position] == 0 || !eligible(position) {
             continue;
         }
         let x = sentence_dist[sentence as usize];
@@ -105,74 +114,75 @@ pub(crate) fn text_min(
     Ok(any)
 }
 
-/// [`dot4_i8`] compiled for AVX2, where the CPU has it (the baseline x86-64 target has no
-/// widening byte multiply, and the integer sums are the same either way).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn dot4_i8_avx2(q: &[i8], s: [&[i8]; 4]) -> [i32; 4] {
-    dot4_i8(q, s)
-}
-
-/// [`dot4_i8`] on AVX2 when `avx2` (the CPU's support, detected once per step).
-#[inline]
-fn dot4_i8_dispatch(avx2: bool, q: &[i8], s: [&[i8]; 4]) -> [i32; 4] {
-    #[cfg(target_arch = "x86_64")]
-    if avx2 {
-        // SAFETY: `avx2` comes from `is_x86_feature_detected!("avx2")` on this CPU.
-        return unsafe { dot4_i8_avx2(q, s) };
-    }
-    let _ = avx2;
-    dot4_i8(q, s)
-}
-
-/// Four exact integer dot products in one pass over `q` (|codes| ≤ 128, d ≤ 4096: no overflow).
-#[inline(always)]
-fn dot4_i8(q: &[i8], s: [&[i8]; 4]) -> [i32; 4] {
-    let mut acc = [[0i32; 16]; 4];
-    let n = q.len() / 16 * 16;
-    let lanes = q[..n]
-        .chunks_exact(16)
-        .zip(s[0][..n].chunks_exact(16))
-        .zip(s[1][..n].chunks_exact(16))
-        .zip(s[2][..n].chunks_exact(16))
-        .zip(s[3][..n].chunks_exact(16));
-    for ((((x, y0), y1), y2), y3) in lanes {
-        for j in 0..16 {
-            let x = i32::from(x[j]);
-            acc[0][j] += x * i32::from(y0[j]);
-            acc[1][j] += x * i32::from(y1[j]);
-            acc[2][j] += x * i32::from(y2[j]);
-            acc[3][j] += x * i32::from(y3[j]);
-        }
-    }
-    std::array::from_fn(|k| {
-        let tail: i32 = q[n..]
-            .iter()
-            .zip(&s[k][n..])
-            .map(|(&x, &y)| i32::from(x) * i32::from(y))
-            .sum();
-        acc[k].iter().sum::<i32>() + tail
-    })
-}
-
-fn dot_i8(q: &[i8], s: &[i8]) -> i32 {
-    q.iter()
-        .zip(s)
-        .map(|(&x, &y)| i32::from(x) * i32::from(y))
-        .sum()
-}
-
 const U: f64 = 1.0 / 16_777_216.0; // 2⁻²⁴
+/// The widest text whose integer dots (query codes ≤ 127, sentence codes ≥ −128) an f32 holds
+/// exactly: 1024 · 127 · 128 < 2²⁴. Wider texts take the f32 path.
+const MAX_F32_DOT_DIM: usize = 1024;
 const TINY: f64 = 8.271806125530277e-25; // 2⁻⁸⁰
 
-/// The largest f32 not above `x`.
-fn round_down(x: f64) -> f32 {
-    let y = x as f32;
-    if f64::from(y) > x {
-        y.next_down()
-    } else {
-        y
+/// The query-independent parts of `e_s` (see the module notes) for a sentence of `d` numbers with
+/// scale `sigma_s`, residual bound `r` and length bound `n`: `e_s ≤ E₀ + t E₁ + 10⁻¹² |a_s|`, with
+/// t = ‖ρ‖/‖q‖ the query's share, for `[E₀, E₁]` (rounded up); E₀ = ∞ for a sentence scored in
+/// f32 only.
+pub(super) fn error_terms(sigma_s: f32, r: f32, n: f32, d: usize) -> [f32; 2] {
+    let (r, n) = (f64::from(r), f64::from(n));
+    if sigma_s.is_nan() || !(n <= MAX_NORM && r <= MAX_NORM) {
+        return [f32::INFINITY, 0.0];
     }
+    let k = (d + 22) as f64;
+    let gamma = k * U / (1.0 - k * U);
+    // Quantisation of the sentence (Cauchy–Schwarz), the f32 path's rounding, the f64
+    // evaluation of a_s; then the query's quantisation, per unit of t.
+    let e0 = r + 8.0 * gamma * n + 2.0 * U * (1.0 + 2.0 * n) + TINY + 1e-12 * (1.0 + n + r);
+    let e1 = (n + r) * (1.0 + 1e-12);
+    [round_up(e0), round_up(e1)]
+}
+
+/// `(L_s, e_s)` from the integer dot `i` (an f32 holding an integer), the sentence's scale and
+/// error terms, the query's scale σ_q / ‖q‖ and share t; `(−∞, 0)` for an f32-only sentence.
+#[inline(always)]
+fn lower_bound(scale: f64, t: f64, i: f32, sigma_s: f32, [e0, e1]: [f32; 2]) -> (f32, f64) {
+    let a = 1.0 - scale * f64::from(sigma_s) * f64::from(i);
+    let e = f64::from(e0) + t * f64::from(e1) + 1e-12 * a.abs();
+    let l = if e0.is_finite() {
+        below(a - e)
+    } else {
+        f32::NEG_INFINITY
+    };
+    (l, if e0.is_finite() { e } else { 0.0 })
+}
+
+/// Replaces each integer dot in `out` by its sentence's `L_s` ([`lower_bound`]).
+#[inline(always)]
+fn lower_bounds(out: &mut [f32], scales: &[f32], terms: &[[f32; 2]], scale: f64, t: f64) {
+    for ((o, &sigma_s), &terms) in out.iter_mut().zip(scales).zip(terms) {
+        *o = lower_bound(scale, t, *o, sigma_s, terms).0;
+    }
+}
+
+/// [`lower_bounds`] compiled for AVX-512 (8 f64 a register).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn lower_bounds_avx512(out: &mut [f32], scales: &[f32], terms: &[[f32; 2]], scale: f64, t: f64) {
+    lower_bounds(out, scales, terms, scale, t)
+}
+
+/// [`lower_bounds`] on AVX-512 where the CPU has it: the same f64 operations, wider.
+fn lower_bounds_dispatch(out: &mut [f32], scales: &[f32], terms: &[[f32; 2]], scale: f64, t: f64) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU supports AVX-512 F, checked on the line above.
+        unsafe { lower_bounds_avx512(out, scales, terms, scale, t) };
+        return;
+    }
+    lower_bounds(out, scales, terms, scale, t)
+}
+
+/// An f32 not above `x`, without a branch: `x` lowered by more than rounding to the nearest f32
+/// can raise it (2⁻²⁴ relative for normal numbers, 2⁻¹⁵⁰ below them), and by less than 2⁻²² |x|
+/// in all, which the margin of U*_c below allows for.
+fn below(x: f64) -> f32 {
+    (x - x.abs() * (1.0 / 8_388_608.0) - 7.174648137343064e-43) as f32
 }
 
 /// The compact path; `None` when the query is outside the range the argument covers (the caller
@@ -186,12 +196,13 @@ fn compact_min(
     query_norm: f32,
     eligible: &impl Fn(usize) -> bool,
     sentence_dist: &mut [f32],
+    scored: &mut [u64],
     dist: &mut [f32],
     pos: &mut [u32],
 ) -> Option<bool> {
     let p = data.parts();
     let d = p.text_dim;
-    if d > MAX_COMPACT_DIM {
+    if d > MAX_COMPACT_DIM.min(MAX_F32_DOT_DIM) {
         return None;
     }
     let qn = query
@@ -215,52 +226,60 @@ fn compact_min(
         rr += r * r;
     }
     let qc = &*qc;
-    // ‖ρ‖ / ‖q‖, rounded up; γ_{d+22}.
+    // ‖ρ‖ / ‖q‖, rounded up.
     let t = rr.sqrt() * (1.0 + 1e-9) / (qn * (1.0 - 1e-9));
-    let k = (d + 22) as f64;
-    let gamma = k * U / (1.0 - k * U);
     let scale = sigma / qn;
 
-    // First pass: L_s = a_s − e_s from the codes, four sentences at a time; e_max = max e_s.
-    let mut e_max = 0f64;
-    let mut lower = |i: i32, s: usize| -> f32 {
-        let (r, n) = (
-            f64::from(compact.residual_norms[s]),
-            f64::from(compact.norms[s]),
-        );
-        let sigma_s = compact.scales[s];
-        if sigma_s.is_nan() || !(n <= MAX_NORM && r <= MAX_NORM) {
-            return f32::NEG_INFINITY;
-        }
-        let a = 1.0 - scale * f64::from(sigma_s) * f64::from(i);
-        // Quantisation (Cauchy–Schwarz), the f32 path's rounding, the f64 evaluation of a_s.
-        let e = r
-            + t * (n + r)
-            + 8.0 * gamma * n
-            + 2.0 * U * (1.0 + 2.0 * n)
-            + TINY
-            + 1e-12 * (1.0 + a.abs() + (1.0 + t) * (n + r));
-        e_max = e_max.max(e);
-        round_down(a - e)
-    };
-    #[cfg(target_arch = "x86_64")]
-    let avx2 = std::arch::is_x86_feature_detected!("avx2");
-    #[cfg(not(target_arch = "x86_64"))]
-    let avx2 = false;
+    // First pass: the integer dots I_s, four sentences at a time, kept in `sentence_dist` as f32
+    // (exact: |I_s| ≤ d · 127 · 128 < 2²⁴ for d ≤ MAX_F32_DOT_DIM).
+    let level = DotLevel::detect();
     let mut rows = compact.codes.chunks_exact(4 * d);
     let mut outs = sentence_dist.chunks_exact_mut(4);
-    for (b, (block, o)) in (&mut rows).zip(&mut outs).enumerate() {
+    for (block, o) in (&mut rows).zip(&mut outs) {
         let (s0, rest) = block.split_at(d);
         let (s1, rest) = rest.split_at(d);
         let (s2, s3) = rest.split_at(d);
-        let x = dot4_i8_dispatch(avx2, qc, [s0, s1, s2, s3]);
-        for (j, (o, x)) in o.iter_mut().zip(x).enumerate() {
-            *o = lower(x, 4 * b + j);
+        let x = dot4_i8_dispatch(level, qc, [s0, s1, s2, s3]);
+        for (o, x) in o.iter_mut().zip(x) {
+            *o = x as f32;
         }
     }
-    let done = sentence_dist.len() / 4 * 4;
-    for (j, s) in rows.remainder().chunks_exact(d).enumerate() {
-        sentence_dist[done + j] = lower(dot_i8(qc, s), done + j);
+    for (s, o) in rows.remainder().chunks_exact(d).zip(outs.into_remainder()) {
+        *o = dot_i8(qc, s) as f32;
+    }
+    // Then L_s = a_s − e_s, rounded down, without branches (so that the compiler vectorises the
+    // loop), from the sentences' error terms: precomputed in the text index, or computed here.
+    let bound = |i: f32, sigma_s: f32, terms: [f32; 2]| lower_bound(scale, t, i, sigma_s, terms);
+    if let Some(index) = data.text_index() {
+        lower_bounds_dispatch(sentence_dist, compact.scales, index.error_terms(), scale, t);
+        // The f32 path's expression (`dot` in another register width gives the same bits).
+        #[cfg(target_arch = "x86_64")]
+        let avx2 = std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx2 = false;
+        let exact = |s: usize| {
+            let row = &p.sentence_embeddings[s * d..(s + 1) * d];
+            1.0 - dot_dispatch(avx2, query, row) / query_norm
+        };
+        return Some(code_minima(
+            index,
+            exact,
+            eligible,
+            sentence_dist,
+            scored,
+            dist,
+            pos,
+        ));
+    }
+    let mut e_max = 0f64;
+    let sentences = sentence_dist
+        .iter_mut()
+        .zip(compact.scales)
+        .zip(compact.residual_norms.iter().zip(compact.norms));
+    for ((o, &sigma_s), (&r, &n)) in sentences {
+        let (l, e) = bound(*o, sigma_s, error_terms(sigma_s, r, n, d));
+        *o = l;
+        e_max = e_max.max(e);
     }
 
     // Per code the smallest finite L_s; then U*_c = that + 2 e_max (≥ U_s of that sentence,
@@ -268,7 +287,7 @@ fn compact_min(
     dist.fill(f32::INFINITY);
     pos.fill(NO_POSITION);
     for (position, (&code, &sentence)) in p.codes.iter().zip(p.sentences).enumerate() {
-        if sentence == NO_SENTENCE || !eligible(position) {
+        if sentence == NO_SENTENCE || p.has_step[position] == 0 || !eligible(position) {
             continue;
         }
         let l = sentence_dist[sentence as usize];
@@ -289,7 +308,7 @@ fn compact_min(
     let mut any = false;
     let mut last = (usize::MAX, 0f32);
     for (position, (&code, &sentence)) in p.codes.iter().zip(p.sentences).enumerate() {
-        if sentence == NO_SENTENCE || !eligible(position) {
+        if sentence == NO_SENTENCE || p.has_step[position] == 0 || !eligible(position) {
             continue;
         }
         let s = sentence as usize;
