@@ -18,7 +18,7 @@ usage() {
 usage: scripts/own_speaker.sh TAKES_DIR OUT_DIR [options]
 
 TAKES_DIR holds NAME.bvh + NAME.wav [+ NAME.TextGrid | NAME.tsv | NAME.json] per take.
-OUT_DIR receives the work files, the models (OUT_DIR/models) and the database (OUT_DIR/NAME.qpdb).
+OUT_DIR receives the work files, the models (OUT_DIR/models) and the database (OUT_DIR/NAME.qpgdb).
 
 options:
   --name NAME           database name (default: the base name of OUT_DIR)
@@ -101,7 +101,7 @@ esac
 [[ "$name" =~ ^[A-Za-z0-9._-]+$ ]] || die "--name '$name': letters, digits, '.', '_' and '-' only"
 work="$out/work"
 models_dir="$out/models"
-db="$out/$name.qpdb"
+db="$out/$name.qpgdb"
 gen_dir="$out/generated"
 mkdir -p "$work"
 
@@ -277,8 +277,8 @@ do_db() {
   local args=()
   [ "$mirror" = 1 ] && args+=(--mirror)
   rm -f "$db"
-  "$bin" build-db --corpus "$takes" --models "$models_dir" --out "$out/$name.partial.qpdb" --threads "$threads" "${args[@]}"
-  mv "$out/$name.partial.qpdb" "$db"
+  "$bin" build-db --corpus "$takes" --models "$models_dir" --out "$out/$name.partial.qpgdb" --threads "$threads" "${args[@]}"
+  mv "$out/$name.partial.qpgdb" "$db"
   echo "mirror=$mirror" >"$work/db.stamp"
   "$bin" db info "$db" | tee "$work/db_info.txt"
 }
