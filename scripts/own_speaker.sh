@@ -39,6 +39,8 @@ options:
   --words FILE          its transcript (default: the first take's, when --audio is not given)
   --seed N              seed of the trainings and of generate (default 0)
   --no-generate         stop after the database
+  --smoke               a fast run that checks the flow, not the models: --config tiny,
+                        --codes 16, one epoch each (for tests)
   --force               redo every stage even where its outputs exist
   -h, --help            this help
 EOF
@@ -74,6 +76,7 @@ while [ $# -gt 0 ]; do
     --words) words="${2:?}"; shift 2 ;;
     --seed) seed="${2:?}"; shift 2 ;;
     --no-generate) do_generate=0; shift ;;
+    --smoke) config=tiny codes=16 vq_epochs=1 phase_epochs=1; shift ;;
     --force) force=1; shift ;;
     -*) usage >&2; die "unknown option $1" ;;
     *) positional+=("$1"); shift ;;
