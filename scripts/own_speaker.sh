@@ -12,6 +12,9 @@
 # resumes from its checkpoint), so rerunning the same command after a failure goes on where it
 # stopped; --force redoes everything. See docs/OWN_SPEAKER.md.
 set -euo pipefail
+# The whole script is one block, so bash reads all of it before running any: editing or pulling
+# the file during a long run cannot change the run.
+{
 
 usage() {
   cat <<'EOF'
@@ -23,9 +26,9 @@ OUT_DIR receives the work files, the models (OUT_DIR/models) and the database (O
 options:
   --name NAME           database name (default: the base name of OUT_DIR)
   --vq-epochs N         VQ-VAE epochs (default 40; one epoch = 16 passes' worth of 128-frame crops)
-  --phase-epochs N      phase autoencoder epochs (default 20; 4,096 windows each)
+  --phase-epochs N      phase autoencoder epochs (default 10; 4,096 windows each)
   --vq-minutes M        time limit of the VQ-VAE training (default 14; stops after that epoch)
-  --phase-minutes M     time limit of the phase training (default 6)
+  --phase-minutes M     time limit of the phase training (default 5)
   --codes N             VQ-VAE codebook size (default 64: an hour or more of takes can use 256)
   --val-fraction F      held out for the quality numbers (default: the last 15 s of a one-take
                         corpus, 0.1 of the takes, whole, for several)
@@ -53,7 +56,7 @@ defaults="$repo/models/default"
 
 die() { printf '\nown_speaker: %s\n' "$*" >&2; exit 1; }
 
-takes="" out="" name="" vq_epochs=40 phase_epochs=20 vq_minutes=14 phase_minutes=6 codes=64
+takes="" out="" name="" vq_epochs=40 phase_epochs=10 vq_minutes=14 phase_minutes=5 codes=64
 val_fraction="" config=small threads=1 mirror=0 train_mirror=1 fit_melpq=0 audio="" words=""
 seed=0 do_generate=1 force=0
 positional=()
@@ -347,3 +350,5 @@ total="$(secs "$t_all" "$(now)")"
 } | tee "$out/summary.txt"
 for i in "${!stage_names[@]}"; do printf '%s\t%s\t%s\n' "${stage_names[$i]}" "${stage_status[$i]}" "${stage_secs[$i]}"; done >"$out/timings.tsv"
 printf 'total\t\t%s\n' "$total" >>"$out/timings.tsv"
+exit 0
+}
