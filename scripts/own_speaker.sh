@@ -49,7 +49,7 @@ options:
 EOF
 }
 
-repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd -P)"
 bin="$repo/target/release/qpgesture"
 py="$repo/models/.venv/bin/python"
 defaults="$repo/models/default"
@@ -97,12 +97,12 @@ done
 takes="$(cd "$takes" && pwd)"
 [ -n "$audio" ] && { [ -f "$audio" ] || die "--audio $audio: no such file"; audio="$(cd "$(dirname "$audio")" && pwd)/$(basename "$audio")"; }
 [ -n "$words" ] && { [ -f "$words" ] || die "--words $words: no such file"; words="$(cd "$(dirname "$words")" && pwd)/$(basename "$words")"; }
-mkdir -p "$out"
-out="$(cd "$out" && pwd)"
+out="$(realpath -m "$out")"
 case "$out/" in "$repo"/*)
   git -C "$repo" check-ignore -q "$out" \
     || die "OUT_DIR $out is inside the repository and not ignored by git; what it holds is derived from your takes and must not be committed: use a folder outside the repository (or under target/)"
 esac
+mkdir -p "$out"
 [ -n "$name" ] || name="$(basename "$out")"
 [[ "$name" =~ ^[A-Za-z0-9._-]+$ ]] || die "--name '$name': letters, digits, '.', '_' and '-' only"
 work="$out/work"
@@ -185,7 +185,6 @@ do_check() {
   fi
   echo "$fp" >"$work/takes.fingerprint"
   n_takes="$(json_get "$work/corpus_check.json" 'len(d["takes"])')"
-
   if [ -z "$val_fraction" ]; then
     if [ "$n_takes" = 1 ]; then
       val_fraction="$(json_get "$work/corpus_check.json" 'round(min(0.5, 15.0 / d["takes"][0]["motion"]["duration"]), 4)')"
