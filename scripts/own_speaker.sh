@@ -35,6 +35,8 @@ options:
   --config NAME         network configuration, small or paper (default small)
   --threads N           torch and ONNX Runtime threads (default 1; see docs/OWN_SPEAKER.md)
   --mirror              put the left/right mirror image of every take into the database too
+  --audio-features      store log-mel audio features in the database too (for generate's
+                        --audio-metric cosine ablation; 864 bytes a code position)
   --no-train-mirror     train without the mirrored copies (by default they double the data)
   --fit-mel-pq          fit the mel-pq audio quantizer on these takes instead of copying the
                         default one (needs many minutes of speech to beat the default)
@@ -58,7 +60,7 @@ die() { printf '\nown_speaker: %s\n' "$*" >&2; exit 1; }
 
 takes="" out="" name="" vq_epochs=40 phase_epochs=10 vq_minutes=14 phase_minutes=5 codes=64
 val_fraction="" config=small threads=1 mirror=0 train_mirror=1 fit_melpq=0 audio="" words=""
-seed=0 do_generate=1 force=0
+seed=0 do_generate=1 force=0 audio_features=0
 positional=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -73,6 +75,7 @@ while [ $# -gt 0 ]; do
     --config) config="${2:?}"; shift 2 ;;
     --threads) threads="${2:?}"; shift 2 ;;
     --mirror) mirror=1; shift ;;
+    --audio-features) audio_features=1; shift ;;
     --no-train-mirror) train_mirror=0; shift ;;
     --fit-mel-pq) fit_melpq=1; shift ;;
     --audio) audio="${2:?}"; shift 2 ;;
@@ -277,14 +280,15 @@ do_models() {
 }
 
 # ---- database ----------------------------------------------------------------------------
-done_db() { [ -f "$db" ] && [ "$(cat "$work/db.stamp" 2>/dev/null)" = "mirror=$mirror" ]; }
+done_db() { [ -f "$db" ] && [ "$(cat "$work/db.stamp" 2>/dev/null)" = "mirror=$mirror features=$audio_features" ]; }
 do_db() {
   local args=()
   [ "$mirror" = 1 ] && args+=(--mirror)
+  [ "$audio_features" = 1 ] && args+=(--audio-features)
   rm -f "$db"
   "$bin" build-db --corpus "$takes" --models "$models_dir" --out "$out/$name.partial.qpgdb" --threads "$threads" "${args[@]}"
   mv "$out/$name.partial.qpgdb" "$db"
-  echo "mirror=$mirror" >"$work/db.stamp"
+  echo "mirror=$mirror features=$audio_features" >"$work/db.stamp"
   "$bin" db info "$db" | tee "$work/db_info.txt"
 }
 
