@@ -12,6 +12,10 @@ Always resumes from OUT/checkpoint.pt when it exists (the checkpoint's configura
 --epochs still overrides). Run with the models' venv from models/:
 
   .venv/bin/python ../scripts/own_speaker_train.py vqvae --tensors T --out D [options]
+
+Two small checks for the script as well: `report DIR...` prints one line per DIR/quality.json, and
+`check-bvh BVH WAV` checks a generated BVH (frame count against its header, 60 fps, covers the
+WAV's duration to within 0.6 s) and exits non-zero when it does not.
 """
 
 from __future__ import annotations
