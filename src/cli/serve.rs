@@ -3,6 +3,7 @@
 
 use crate::database::{default, default_path};
 use crate::models::default_dir;
+use crate::server::config::DatabaseEntry;
 use crate::server::{serve, Limits, ServerConfig};
 use crate::{Error, Result};
 use clap::parser::ValueSource;
@@ -25,8 +26,9 @@ pub struct ServeArgs {
     /// The HTTP address (WebSocket, health, metrics).
     #[arg(long, env = "QPGESTURE_HTTP_ADDR", default_value = "0.0.0.0:8080")]
     pub http_addr: SocketAddr,
-    /// A database to serve, `NAME=FILE`; repeatable (environment: comma-separated). Without
-    /// any, the embedded default database is served as `default`.
+    /// A database to serve, `NAME=FILE`, or `NAME=FILE@MODELS_DIR` when it was built with other
+    /// models than `--models`; repeatable (environment: comma-separated). Without any, the
+    /// embedded default database is served as `default`.
     #[arg(long = "db", env = "QPGESTURE_DATABASES", value_delimiter = ',')]
     pub databases: Vec<String>,
     /// The database of streams that name none [default: the first --db].
@@ -85,8 +87,8 @@ pub struct ServeArgs {
 struct FileConfig {
     grpc_addr: Option<SocketAddr>,
     http_addr: Option<SocketAddr>,
-    /// `{ NAME = "FILE", ... }`
-    databases: Option<std::collections::BTreeMap<String, PathBuf>>,
+    /// `{ NAME = "FILE", ... }` or `{ NAME = "FILE@MODELS_DIR", ... }`
+    databases: Option<std::collections::BTreeMap<String, String>>,
     default_db: Option<String>,
     models: Option<PathBuf>,
     compute_threads: Option<usize>,
@@ -105,6 +107,25 @@ struct FileConfig {
     shutdown_grace_seconds: Option<f64>,
 }
 
+/// `FILE` or `FILE@MODELS_DIR` for database `name`.
+fn database_entry(name: &str, value: &str) -> Result<DatabaseEntry> {
+    let (path, models) = match value.rsplit_once('@') {
+        Some((path, models)) => (path, Some(PathBuf::from(models.trim()))),
+        None => (value, None),
+    };
+    let name = name.trim();
+    if name.is_empty() || path.trim().is_empty() {
+        return Err(Error::invalid(format!(
+            "database {name:?} = {value:?}: expected NAME=FILE[@MODELS_DIR]"
+        )));
+    }
+    Ok(DatabaseEntry {
+        name: name.to_string(),
+        path: PathBuf::from(path.trim()),
+        models,
+    })
+}
+
 fn seconds(name: &str, s: f64) -> Result<Duration> {
     Duration::try_from_secs_f64(s).map_err(|_| {
         Error::invalid(format!(
@@ -115,7 +136,7 @@ fn seconds(name: &str, s: f64) -> Result<Duration> {
 
 impl ServeArgs {
     /// Fills what neither a flag nor the environment set from the TOML file.
-    fn merge_file(&mut self, matches: Option<&ArgMatches>) -> Result<Vec<(String, PathBuf)>> {
+    fn merge_file(&mut self, matches: Option<&ArgMatches>) -> Result<Vec<DatabaseEntry>> {
         let file = match &self.config {
             None => FileConfig::default(),
             Some(path) => {
@@ -167,13 +188,15 @@ impl ServeArgs {
         }
         let mut databases = Vec::new();
         if self.databases.is_empty() {
-            databases.extend(file.databases.clone().unwrap_or_default());
+            for (name, value) in file.databases.clone().unwrap_or_default() {
+                databases.push(database_entry(&name, &value)?);
+            }
         } else {
             for entry in &self.databases {
-                let (name, path) = entry
-                    .split_once('=')
-                    .ok_or_else(|| Error::invalid(format!("--db {entry:?}: expected NAME=FILE")))?;
-                databases.push((name.trim().to_string(), PathBuf::from(path.trim())));
+                let (name, value) = entry.split_once('=').ok_or_else(|| {
+                    Error::invalid(format!("--db {entry:?}: expected NAME=FILE[@MODELS_DIR]"))
+                })?;
+                databases.push(database_entry(name, value)?);
             }
         }
         if databases.is_empty() {
@@ -185,7 +208,11 @@ impl ServeArgs {
                     default::PRODUCER
                 )));
             }
-            databases.push(("default".to_string(), path));
+            databases.push(DatabaseEntry {
+                name: "default".to_string(),
+                path,
+                models: None,
+            });
         }
         Ok(databases)
     }

@@ -50,12 +50,20 @@ impl Default for Limits {
     }
 }
 
+/// One database to serve, and the models it was built with (`None`: the server's `models`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DatabaseEntry {
+    pub name: String,
+    pub path: PathBuf,
+    pub models: Option<PathBuf>,
+}
+
 #[derive(Debug, Clone)]
 pub struct ServerConfig {
     pub grpc_addr: SocketAddr,
     pub http_addr: SocketAddr,
     /// Databases by name; the first is the default unless `default_database` names another.
-    pub databases: Vec<(String, PathBuf)>,
+    pub databases: Vec<DatabaseEntry>,
     pub default_database: Option<String>,
     pub models: PathBuf,
     /// Worker threads of the compute pool, and jobs its queue holds.

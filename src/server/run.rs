@@ -115,9 +115,23 @@ fn load(config: &ServerConfig) -> Result<AppState> {
         intra_threads: config.intra_threads.max(1),
         ..SessionConfig::default()
     };
-    let models = ModelSet::load(&config.models, &session)?;
+    // One model set per models directory, shared by the databases built with it.
+    let mut model_sets: BTreeMap<std::path::PathBuf, ModelSet> = BTreeMap::new();
     let mut databases = BTreeMap::new();
-    for (name, path) in &config.databases {
+    for entry in &config.databases {
+        let (name, path) = (&entry.name, &entry.path);
+        let dir = entry
+            .models
+            .clone()
+            .unwrap_or_else(|| config.models.clone());
+        let models = match model_sets.get(&dir) {
+            Some(m) => m.clone(),
+            None => {
+                let m = ModelSet::load(&dir, &session)?;
+                model_sets.insert(dir.clone(), m.clone());
+                m
+            }
+        };
         if name.is_empty() {
             return Err(Error::invalid(format!(
                 "{}: a database needs a name",
@@ -135,8 +149,12 @@ fn load(config: &ServerConfig) -> Result<AppState> {
                 path.display()
             )));
         }
-        let served = ServedDatabase::load(name, path, models.clone())?;
-        tracing::info!("database {name}: {}", path.display());
+        let served = ServedDatabase::load(name, path, models)?;
+        tracing::info!(
+            "database {name}: {} (models {})",
+            path.display(),
+            dir.display()
+        );
         databases.insert(name.clone(), Arc::new(served));
     }
     let default = match &config.default_database {
@@ -146,7 +164,7 @@ fn load(config: &ServerConfig) -> Result<AppState> {
                 "default database {name:?} is not served"
             )))
         }
-        None => config.databases[0].0.clone(),
+        None => config.databases[0].name.clone(),
     };
     let pool = ComputePool::new(config.compute_threads, config.compute_queue)?;
     Ok(AppState::new(
