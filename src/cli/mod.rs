@@ -4,6 +4,7 @@ mod controls;
 mod corpus;
 mod db;
 mod generate;
+mod loadtest;
 mod models;
 mod serve;
 mod synth;
@@ -42,6 +43,8 @@ pub enum Command {
     Generate(generate::GenerateArgs),
     /// Serve gesture streams over gRPC and WebSocket.
     Serve(serve::ServeArgs),
+    /// Load-test a server with concurrent real-time gRPC streams.
+    Loadtest(loadtest::LoadtestArgs),
 }
 
 pub fn init_tracing(verbose: u8) {
@@ -72,6 +75,7 @@ pub fn run(cli: Cli, matches: Option<&clap::ArgMatches>) -> crate::Result<ExitCo
         Command::Serve(args) => {
             serve::run(args, matches.and_then(|m| m.subcommand_matches("serve")))
         }
+        Command::Loadtest(args) => loadtest::run(args),
     }
 }
 
