@@ -33,6 +33,13 @@ pub struct LoadtestArgs {
     /// Its words (TextGrid, TSV or JSON), sent as their start passes. Without it: audio only.
     #[arg(long)]
     pub words: Option<PathBuf>,
+    /// Send each word this many seconds before its start passes (0: as it passes, like a live
+    /// transcriber; at most the server's word lead, 30 s by default).
+    #[arg(long, default_value_t = 0.0)]
+    pub words_ahead: f64,
+    /// The word wait each stream asks for, in ms [default: the server's, 300].
+    #[arg(long)]
+    pub word_wait_ms: Option<u32>,
     /// Stream starts are spread evenly over this many seconds.
     #[arg(long, default_value_t = 1.0)]
     pub ramp: f64,
@@ -50,6 +57,11 @@ pub struct LoadtestArgs {
 pub fn run(args: LoadtestArgs) -> Result<ExitCode> {
     if !(args.seconds.is_finite() && args.seconds > 0.0) {
         return Err(Error::invalid("--seconds must be a positive number"));
+    }
+    if !(args.words_ahead.is_finite() && args.words_ahead >= 0.0) {
+        return Err(Error::invalid(
+            "--words-ahead must be a number of seconds ≥ 0",
+        ));
     }
     let ramp = Duration::try_from_secs_f64(args.ramp)
         .map_err(|_| Error::invalid("--ramp must be a finite number of seconds ≥ 0"))?;
@@ -82,6 +94,8 @@ pub fn run(args: LoadtestArgs) -> Result<ExitCode> {
             Frames::Matrices => FrameFormat::Matrices,
         },
         database: args.db.clone(),
+        words_ahead: args.words_ahead,
+        word_wait_ms: args.word_wait_ms,
     };
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()

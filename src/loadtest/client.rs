@@ -18,6 +18,8 @@ pub struct StreamSpec {
     pub database: String,
     pub seed: u64,
     pub frame_format: pb::FrameFormat,
+    pub words_ahead: f64,
+    pub word_wait_ms: Option<u32>,
     pub input: Timeline,
 }
 
@@ -53,9 +55,13 @@ async fn stream(spec: StreamSpec) -> StreamResult {
         channels: 1,
         frame_format: spec.frame_format as i32,
         seed: spec.seed,
+        latency: Some(pb::LatencySettings {
+            word_wait_ms: spec.word_wait_ms,
+            lookahead_codes: None,
+        }),
         ..Default::default()
     };
-    let sender = tokio::spawn(send(tx, config, spec.input, t0));
+    let sender = tokio::spawn(send(tx, config, spec.input, spec.words_ahead, t0));
     let mut result = StreamResult::default();
     match client.stream_gestures(ReceiverStream::new(rx)).await {
         Ok(response) => read(response.into_inner(), t0, seconds, &mut result).await,
@@ -67,11 +73,12 @@ async fn stream(spec: StreamSpec) -> StreamResult {
 }
 
 /// The config at once; chunk k when its audio ends, at t0 + (k + 1) × 100 ms, after the words
-/// that start before that; then the end.
+/// that start before that (plus `ahead`); then the end.
 async fn send(
     tx: mpsc::Sender<pb::StreamRequest>,
     config: pb::StreamConfig,
     input: Timeline,
+    ahead: f64,
     t0: Instant,
 ) {
     let msg = |e: Req| pb::StreamRequest { event: Some(e) };
@@ -83,7 +90,7 @@ async fn send(
     for (k, data) in input.pcm.chunks(chunk_bytes).enumerate() {
         let end = ((k * chunk_bytes + data.len()) / 2) as f64 / SAMPLE_RATE as f64;
         tokio::time::sleep_until((t0 + Duration::from_secs_f64(end)).into()).await;
-        while let Some(w) = words.next_if(|w| w.start < end) {
+        while let Some(w) = words.next_if(|w| w.start < end + ahead) {
             let word = pb::WordEvent {
                 text: w.text,
                 start: w.start,

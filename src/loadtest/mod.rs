@@ -4,8 +4,9 @@
 //! Each stream plays a WAV looped (or cut) to a fixed length, starting at its own place in the
 //! loop so that the streams do not all send the same audio and words at the same instant. Audio
 //! goes out in 100 ms chunks, each when its last sample would have been spoken; a word goes out
-//! with the first chunk boundary after its start (as a live transcriber that knows a word once
-//! it has begun, the most favourable case). The stream's start times are spread over a ramp.
+//! with the first chunk boundary after its start less `words_ahead` (0: a live transcriber that
+//! knows a word once it has begun; a large lead: a transcript known in advance). The streams'
+//! start times are spread over a ramp.
 //!
 //! - [`client`]: one stream.
 //! - [`report`]: percentiles, the table and the JSON.
@@ -42,6 +43,10 @@ pub struct LoadConfig {
     pub frame_format: crate::server::proto::FrameFormat,
     /// The database by name; empty: the server's default.
     pub database: String,
+    /// Words go out this many seconds before their start passes.
+    pub words_ahead: f64,
+    /// The word wait the streams ask for, in ms; `None`: the server's.
+    pub word_wait_ms: Option<u32>,
 }
 
 /// One stream's input: its audio as 16-bit PCM and its words, both from its own place in the
@@ -108,6 +113,8 @@ pub async fn run(config: LoadConfig) -> Result<Report> {
             database: config.database.clone(),
             seed: j as u64,
             frame_format: config.frame_format,
+            words_ahead: config.words_ahead,
+            word_wait_ms: config.word_wait_ms,
             input,
         };
         tasks.push(tokio::spawn(async move {
