@@ -66,6 +66,7 @@ fn settings(rate: u32, encoding: Encoding, channels: usize, frames: FrameFormat)
         max_chunk_seconds: 10.0,
         max_stream_seconds: 3600.0,
         max_word_lead_seconds: 3600.0,
+        expect_words: true,
     }
 }
 
@@ -298,4 +299,42 @@ fn bad_settings_and_bad_audio_are_refused() {
     let nan = f32::NAN.to_le_bytes();
     assert!(session.push_audio(&nan, now).is_err(), "NaN samples");
     assert!(session.end(now).is_err(), "a stream without audio");
+}
+
+#[test]
+fn an_audio_only_stream_never_waits_for_words() {
+    let Some(served) = served() else { return };
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (wav, _) = take(tmp.path(), 10.0);
+    let (samples, _) = read_wav(&wav).expect("wav");
+    let bytes: Vec<u8> = samples.iter().flat_map(|x| x.to_le_bytes()).collect();
+    let mut s = settings(16_000, Encoding::PcmF32le, 1, FrameFormat::None);
+    s.word_wait = Duration::from_millis(300);
+    s.expect_words = false;
+    let mut session = Session::new(served.clone(), s).expect("session");
+    let now = Instant::now();
+    let out = session
+        .push_audio(&bytes[..2 * 64_000], now)
+        .expect("audio");
+    assert!(
+        out.iter()
+            .any(|o| matches!(o, Output::Step(s) if !s.words_late)),
+        "steps go ahead at once: {out:?}"
+    );
+    assert!(session.deadline().is_none());
+    let word = Word {
+        text: "anyway".into(),
+        start: 5.0,
+        end: 5.3,
+    };
+    let out = session
+        .push_word(word, now)
+        .expect("a word is not an error");
+    assert!(out.iter().any(|o| matches!(
+        o,
+        Output::Warning {
+            code: "word_dropped",
+            ..
+        }
+    )));
 }

@@ -59,6 +59,7 @@ async fn stream(spec: StreamSpec) -> StreamResult {
             word_wait_ms: spec.word_wait_ms,
             lookahead_codes: None,
         }),
+        without_words: spec.input.words.is_empty(),
         ..Default::default()
     };
     let sender = tokio::spawn(send(tx, config, spec.input, spec.words_ahead, t0));

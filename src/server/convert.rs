@@ -89,6 +89,7 @@ pub fn stream_request(c: pb::StreamConfig) -> Result<StreamRequest> {
         controls: controls(c.controls),
         word_wait_ms: latency.word_wait_ms,
         lookahead_codes: latency.lookahead_codes,
+        without_words: c.without_words,
     })
 }
 

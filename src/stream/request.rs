@@ -119,6 +119,8 @@ pub struct StreamRequest {
     pub controls: ControlsRequest,
     pub word_wait_ms: Option<u32>,
     pub lookahead_codes: Option<u32>,
+    /// The client sends no words: steps do not wait for them.
+    pub without_words: bool,
 }
 
 /// The server-side bounds a request is checked against.
@@ -161,6 +163,7 @@ impl StreamRequest {
             max_chunk_seconds: bounds.max_chunk_seconds,
             max_stream_seconds: bounds.max_stream_seconds,
             max_word_lead_seconds: bounds.max_word_lead_seconds,
+            expect_words: !self.without_words,
         };
         settings.check()?;
         Ok(settings)

@@ -58,6 +58,8 @@ pub struct StreamSettings {
     pub max_stream_seconds: f64,
     /// How far past the audio received a word may start, in seconds.
     pub max_word_lead_seconds: f64,
+    /// Words will come; `false` (audio only), or text off, and steps never wait for them.
+    pub expect_words: bool,
 }
 
 impl StreamSettings {
@@ -197,6 +199,9 @@ impl Session {
             })?;
             mel = Some(MelStream::new(spec.mel())?);
             planner = planner.with_audio_features(spec);
+        }
+        if !settings.expect_words || !ablation.text {
+            planner.words_complete_until(f64::INFINITY);
         }
         let generator = Generator::new(served.data(), settings.controls.clone())?;
         let decoder = (settings.frames != FrameFormat::None).then(|| {
