@@ -32,6 +32,7 @@ pub fn run(args: ModelsArgs) -> crate::Result<ExitCode> {
             let config = SessionConfig {
                 intra_threads: threads,
                 optimization: GraphOptimization::All,
+                replicas: 1,
             };
             let report = check_dir(&dir, &config)?;
             print!("{}", render(&report));

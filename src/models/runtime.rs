@@ -178,6 +178,9 @@ pub struct SessionConfig {
     /// sessions side by side, and one thread also makes results bit-for-bit reproducible.
     pub intra_threads: usize,
     pub optimization: GraphOptimization,
+    /// Identical sessions per model, so that this many callers run it at once (the server: one
+    /// per compute worker).
+    pub replicas: usize,
 }
 
 impl Default for SessionConfig {
@@ -185,6 +188,7 @@ impl Default for SessionConfig {
         SessionConfig {
             intra_threads: 1,
             optimization: GraphOptimization::All,
+            replicas: 1,
         }
     }
 }

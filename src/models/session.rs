@@ -1,9 +1,10 @@
 //! [`Model`]: a validated card and its ONNX Runtime session.
 //!
 //! `ort` sessions need `&mut self` to run (some ONNX Runtime internals are not thread safe), so
-//! the session sits behind a [`Mutex`]: a `Model` is `Send + Sync` and can be shared through an
-//! `Arc`, and concurrent callers take turns. Throughput comes from batching (the text and phase
-//! encoders take batches) and, later, from batching workers that own one model each.
+//! each session sits behind a [`Mutex`]: a `Model` is `Send + Sync` and can be shared through an
+//! `Arc`. A model may hold several identical sessions ([`SessionConfig::replicas`]): concurrent
+//! callers take a free one, and wait only when all are busy. Replicas give the same results
+//! bit for bit (one graph, one intra-op thread each).
 
 use super::card::{DType, Dim, ModelCard, TensorSpec};
 use super::contract::{check_graph, Declared};
@@ -13,13 +14,16 @@ use crate::{Error, Result};
 use ort::value::{TensorElementType, ValueType};
 use std::borrow::Cow;
 use std::path::Path;
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Mutex, MutexGuard, TryLockError};
 
 pub struct Model {
     card: ModelCard,
     /// The card's label for error messages, made once rather than on every run.
     what: String,
-    session: Mutex<ort::session::Session>,
+    sessions: Vec<Mutex<ort::session::Session>>,
+    /// Where the next caller starts looking for a free session.
+    next: AtomicUsize,
 }
 
 impl std::fmt::Debug for Model {
@@ -69,11 +73,32 @@ impl Model {
             &card.card.outputs,
             &declared(session.outputs()),
         )?;
+        let mut sessions = vec![Mutex::new(session)];
+        for _ in 1..config.replicas.max(1) {
+            sessions.push(Mutex::new(build_session(&what, &card.onnx, config)?));
+        }
         Ok(Model {
             card,
             what,
-            session: Mutex::new(session),
+            sessions,
+            next: AtomicUsize::new(0),
         })
+    }
+
+    /// A free session, or (all busy) the next one in turn once it is free.
+    fn session(&self) -> Result<MutexGuard<'_, ort::session::Session>> {
+        let n = self.sessions.len();
+        let start = self.next.fetch_add(1, Ordering::Relaxed) % n;
+        for i in 0..n {
+            match self.sessions[(start + i) % n].try_lock() {
+                Ok(guard) => return Ok(guard),
+                Err(TryLockError::WouldBlock) => continue,
+                Err(TryLockError::Poisoned(_)) => break,
+            }
+        }
+        self.sessions[start]
+            .lock()
+            .map_err(|_| Error::Internal(format!("{}: session lock poisoned", self.what)))
     }
 
     pub fn card(&self) -> &ModelCard {
@@ -113,10 +138,7 @@ impl Model {
             feeds.push((Cow::Owned(name.to_string()), value));
         }
 
-        let mut session = self
-            .session
-            .lock()
-            .map_err(|_| Error::Internal(format!("{what}: session lock poisoned")))?;
+        let mut session = self.session()?;
         let outputs = session
             .run(feeds)
             .map_err(|e| Error::Internal(format!("{what}: ONNX Runtime run failed: {e}")))?;

@@ -113,6 +113,7 @@ fn load(config: &ServerConfig) -> Result<AppState> {
     }
     let session = SessionConfig {
         intra_threads: config.intra_threads.max(1),
+        replicas: config.compute_threads.max(1),
         ..SessionConfig::default()
     };
     // One model set per models directory, shared by the databases built with it.
