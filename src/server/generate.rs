@@ -6,7 +6,7 @@ use crate::corpus::{read_wav_bytes, Word};
 use crate::engine::{self, OfflineConfig, Speech, StepRecord};
 use crate::motion::bvh;
 use crate::stream::{format_frames, ControlsRequest, FrameFormat};
-use crate::{Error, Result};
+use crate::{Error, ErrorKind, Result};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -44,7 +44,8 @@ pub async fn generate(
         .pool
         .run(move || -> Result<GenerateResult> {
             let _permit = permit;
-            let (samples, info) = read_wav_bytes(Path::new("request body"), &job.wav)?;
+            let (samples, info) =
+                read_wav_bytes(Path::new("request body"), &job.wav).map_err(body_error)?;
             if info.duration() > max_seconds {
                 return Err(Error::invalid(format!(
                     "{:.1} s of audio: at most {max_seconds} s",
@@ -82,4 +83,14 @@ pub async fn generate(
         state.metrics.error(e.kind());
     }
     result
+}
+
+/// An in-memory WAV fails to read with an I/O error only when it is cut short: the caller's
+/// error, not the server's.
+fn body_error(e: Error) -> Error {
+    if e.kind() == ErrorKind::Io {
+        Error::invalid(format!("{e} (a truncated WAV)"))
+    } else {
+        e
+    }
 }

@@ -1,20 +1,42 @@
-//! The HTTP front end (axum): health, readiness and metrics. The WebSocket stream and the HTTP
-//! generate endpoint join it here.
+//! The HTTP front end (axum): health, readiness, metrics, `/v1/info`, `POST /v1/generate` and
+//! the WebSocket stream at `/v1/stream` (see `ws`).
 
+use super::convert;
+use super::errors::{http_status, kind_name};
+use super::generate::{generate, GenerateJob};
 use super::state::AppState;
-use axum::extract::State;
-use axum::http::{header, StatusCode};
-use axum::response::IntoResponse;
-use axum::routing::get;
-use axum::Router;
+use super::ws::messages::{self, ControlsJson, EnumValue, StepJson, WordJson};
+use crate::{Error, Result};
+use axum::body::Bytes;
+use axum::extract::rejection::{BytesRejection, QueryRejection};
+use axum::extract::{DefaultBodyLimit, Query, State};
+use axum::http::{header, HeaderMap, StatusCode};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use axum::{Json, Router};
+use serde::{Deserialize, Serialize};
+use serde_json::json;
 use std::sync::Arc;
 
 pub fn router(state: Arc<AppState>) -> Router {
+    let body_limit = state.limits.max_message_bytes;
     Router::new()
         .route("/healthz", get(healthz))
         .route("/readyz", get(readyz))
         .route("/metrics", get(metrics))
+        .route("/v1/info", get(info))
+        .route("/v1/stream", get(super::ws::stream))
+        .route(
+            "/v1/generate",
+            post(generate_handler).layer(DefaultBodyLimit::max(body_limit)),
+        )
         .with_state(state)
+}
+
+/// An error as HTTP: its kind's status and `{"error": KIND, "message": ...}`.
+pub fn error_response(e: &Error) -> Response {
+    let body = json!({"error": kind_name(e.kind()), "message": e.to_string()});
+    (http_status(e.kind()), Json(body)).into_response()
 }
 
 /// Alive: the process answers.
@@ -43,4 +65,235 @@ async fn metrics(State(state): State<Arc<AppState>>) -> impl IntoResponse {
         )],
         state.metrics.encode(),
     )
+}
+
+/// The server's version, databases (as gRPC `ListDatabases` gives them), limits and load.
+async fn info(State(state): State<Arc<AppState>>) -> impl IntoResponse {
+    let databases: Vec<_> = state
+        .databases
+        .values()
+        .map(|d| {
+            let h = d.database().header();
+            json!({
+                "name": d.name,
+                "isDefault": d.name == state.default_database,
+                "positions": h.counts.positions,
+                "seconds": h.counts.frames as f64 / h.fps,
+                "codebookSize": h.counts.codebook_size,
+                "sentences": h.counts.sentences,
+                "audioFeatures": h.settings.audio_features.is_some(),
+                "fileBytes": d.database().file_size(),
+            })
+        })
+        .collect();
+    let l = &state.limits;
+    Json(json!({
+        "version": env!("CARGO_PKG_VERSION"),
+        "defaultDatabase": state.default_database,
+        "databases": databases,
+        "limits": {
+            "maxStreams": l.max_streams,
+            "maxMessageBytes": l.max_message_bytes,
+            "maxChunkSeconds": l.max_chunk_seconds,
+            "maxStreamSeconds": l.max_stream_seconds,
+            "idleTimeoutSeconds": l.idle_timeout.as_secs_f64(),
+            "outputQueue": l.output_queue,
+            "slowReaderSeconds": l.slow_reader_timeout.as_secs_f64(),
+            "wordWaitMs": l.word_wait.as_millis() as u64,
+            "maxWordWaitMs": l.max_word_wait.as_millis() as u64,
+            "maxWordLeadSeconds": l.max_word_lead_seconds,
+            "shutdownGraceSeconds": l.shutdown_grace.as_secs_f64(),
+        },
+        "activeStreams": state.active_streams(),
+        "ready": state.is_ready(),
+    }))
+}
+
+/// `POST /v1/generate` query parameters. `database`, `seed` and `frameFormat` are for a WAV
+/// body; a JSON body carries them itself.
+#[derive(Debug, Default, Deserialize)]
+#[serde(rename_all = "camelCase", deny_unknown_fields)]
+struct GenerateQuery {
+    format: Option<String>,
+    database: Option<String>,
+    seed: Option<u64>,
+    frame_format: Option<String>,
+}
+
+/// A JSON body: `GenerateRequest` in proto3 JSON, `wav` the WAV file in base64.
+#[derive(Debug, Default, Deserialize)]
+#[serde(rename_all = "camelCase", deny_unknown_fields, default)]
+struct GenerateBody {
+    database: String,
+    wav: String,
+    words: Vec<WordJson>,
+    #[serde(deserialize_with = "messages::uint64")]
+    seed: u64,
+    controls: Option<ControlsJson>,
+    frame_format: Option<EnumValue>,
+}
+
+#[derive(Debug, Serialize)]
+#[serde(rename_all = "camelCase")]
+struct GenerateJsonResponse {
+    database: String,
+    fps: f64,
+    frames: u64,
+    steps: Vec<StepJson>,
+}
+
+/// A whole utterance at once. The body is either
+/// - a WAV file (any content type but JSON, such as `audio/wav`), with the query parameters
+///   `database`, `seed` and `frameFormat` (no words: a WAV body gives audio-only matching), or
+/// - `application/json`: `{"wav": BASE64, "words": [{"text","start","end"}], "database",
+///   "seed", "controls", "frameFormat"}`, gesture.proto's `GenerateRequest` in proto3 JSON.
+///
+/// `?format=bvh` (the default) answers the motion as a BVH file; `?format=json` answers
+/// `{"database", "fps", "frames", "steps": [...]}`, the steps as the WebSocket's step messages
+/// (with frames when `frameFormat` asks). The body may be at most the message-size limit.
+async fn generate_handler(
+    State(state): State<Arc<AppState>>,
+    query: std::result::Result<Query<GenerateQuery>, QueryRejection>,
+    headers: HeaderMap,
+    body: std::result::Result<Bytes, BytesRejection>,
+) -> Response {
+    match generate_response(&state, query, &headers, body).await {
+        Ok(r) => r,
+        Err(e) => error_response(&e),
+    }
+}
+
+async fn generate_response(
+    state: &Arc<AppState>,
+    query: std::result::Result<Query<GenerateQuery>, QueryRejection>,
+    headers: &HeaderMap,
+    body: std::result::Result<Bytes, BytesRejection>,
+) -> Result<Response> {
+    let Query(query) =
+        query.map_err(|e| Error::invalid(format!("the query: {}", e.body_text())))?;
+    let body = body.map_err(|e| {
+        Error::invalid(format!(
+            "the body (at most {} bytes): {}",
+            state.limits.max_message_bytes,
+            e.body_text()
+        ))
+    })?;
+    let bvh = match query.format.as_deref() {
+        None | Some("bvh") => true,
+        Some("json") => false,
+        Some(other) => return Err(Error::invalid(format!("format {other:?}: bvh or json"))),
+    };
+    let job = if is_json(headers) {
+        if query.database.is_some() || query.seed.is_some() || query.frame_format.is_some() {
+            return Err(Error::invalid(
+                "with a JSON body, database, seed and frameFormat go in the body",
+            ));
+        }
+        let b: GenerateBody = serde_json::from_slice(&body)
+            .map_err(|e| Error::invalid(format!("a bad JSON body: {e}")))?;
+        GenerateJob {
+            database: b.database,
+            wav: base64_decode(&b.wav)?,
+            words: b
+                .words
+                .into_iter()
+                .map(|w| convert::word(w.into()))
+                .collect(),
+            seed: b.seed,
+            controls: convert::controls(b.controls.map(Into::into)),
+            frames: convert::frame_format(messages::frame_format(&b.frame_format)?)?,
+            bvh,
+        }
+    } else {
+        let frames = query.frame_format.map(EnumValue::Name);
+        GenerateJob {
+            database: query.database.unwrap_or_default(),
+            wav: body.to_vec(),
+            words: Vec::new(),
+            seed: query.seed.unwrap_or(0),
+            controls: convert::controls(None),
+            frames: convert::frame_format(messages::frame_format(&frames)?)?,
+            bvh,
+        }
+    };
+    let result = generate(state, job, "http").await?;
+    if let Some(text) = result.bvh {
+        return Ok(([(header::CONTENT_TYPE, "text/plain; charset=utf-8")], text).into_response());
+    }
+    let per_step = crate::matching::matcher::STEP_FRAMES;
+    let steps = result
+        .steps
+        .iter()
+        .map(|s| {
+            let mut m = convert::step_record(s);
+            let a = (s.planned.first_frame as usize).min(result.frames.len());
+            let b = (a + per_step).min(result.frames.len());
+            m.frames = convert::frames(&result.frames[a..b]);
+            StepJson::from(m)
+        })
+        .collect();
+    Ok(Json(GenerateJsonResponse {
+        database: result.database,
+        fps: result.fps,
+        frames: result.total_frames,
+        steps,
+    })
+    .into_response())
+}
+
+fn is_json(headers: &HeaderMap) -> bool {
+    headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.split(';').next())
+        .is_some_and(|v| v.trim().eq_ignore_ascii_case("application/json"))
+}
+
+/// Base64 as proto3 JSON allows it: the standard or URL-safe alphabet, padded or not.
+fn base64_decode(text: &str) -> Result<Vec<u8>> {
+    let mut out = Vec::with_capacity(text.len() / 4 * 3);
+    let (mut acc, mut bits) = (0u32, 0u32);
+    for c in text.bytes().filter(|c| !c.is_ascii_whitespace()) {
+        let v = match c {
+            b'A'..=b'Z' => c - b'A',
+            b'a'..=b'z' => c - b'a' + 26,
+            b'0'..=b'9' => c - b'0' + 52,
+            b'+' | b'-' => 62,
+            b'/' | b'_' => 63,
+            b'=' => break,
+            _ => {
+                return Err(Error::invalid(format!(
+                    "wav: {:?} is not a base64 character",
+                    c as char
+                )))
+            }
+        };
+        acc = (acc << 6) | u32::from(v);
+        bits += 6;
+        if bits >= 8 {
+            bits -= 8;
+            out.push((acc >> bits) as u8);
+            acc &= (1 << bits) - 1;
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::base64_decode;
+
+    #[test]
+    fn base64_in_both_alphabets_with_or_without_padding() {
+        for (text, want) in [
+            ("aGVsbG8=", &b"hello"[..]),
+            ("aGVsbG8", b"hello"),
+            ("////", &[255, 255, 255]),
+            ("____", &[255, 255, 255]),
+            ("", b""),
+        ] {
+            assert_eq!(base64_decode(text).ok().as_deref(), Some(want), "{text}");
+        }
+        assert!(base64_decode("a*b").is_err());
+    }
 }

@@ -8,6 +8,7 @@
 //! - [`errors`]: the core error mapped to gRPC, HTTP and WebSocket codes.
 //! - [`metrics`]: Prometheus metrics.
 //! - [`proto`]: the generated gRPC code.
+//! - [`ws`]: the WebSocket stream and the HTTP API's JSON messages.
 
 pub mod config;
 pub mod convert;
@@ -21,6 +22,7 @@ pub mod pool;
 pub mod proto;
 pub mod run;
 pub mod state;
+pub mod ws;
 
 pub use config::{Limits, ServerConfig};
 pub use run::serve;
