@@ -308,3 +308,38 @@ async fn a_client_that_leaves_frees_its_place_and_a_full_server_answers_429() {
     assert_eq!(r.last()["code"], "invalid_input");
     assert_eq!(r.close, Some(1007));
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sigterm_ends_a_running_stream_with_unavailable_and_1013_within_the_grace() {
+    if !setup_present() {
+        return;
+    }
+    let take = Take::make(8.0);
+    let mut server = Server::start(&["--shutdown-grace-seconds", "1"]);
+    let mut ws = connect(&server).await;
+    send_json(&mut ws, config("PCM_F32LE", "FRAME_FORMAT_NONE")).await;
+    let bytes: Vec<u8> = take.samples[..32_000]
+        .iter()
+        .flat_map(|s| s.to_le_bytes())
+        .collect();
+    for chunk in bytes.chunks(6400) {
+        ws.send(Message::binary(chunk.to_vec()))
+            .await
+            .expect("audio");
+    }
+    assert_eq!(server.metric("qpgesture_active_streams").await, 1.0);
+    let start = std::time::Instant::now();
+    server.terminate();
+    let r = receive(&mut ws).await;
+    let waited = start.elapsed();
+    assert_eq!(r.types().first(), Some(&"header"));
+    assert_eq!(r.last()["type"], "error", "{:?}", r.types());
+    assert_eq!(r.last()["code"], "unavailable", "{}", r.last());
+    assert_eq!(r.close, Some(1013));
+    assert!(
+        waited >= Duration::from_millis(800) && waited < Duration::from_secs(4),
+        "ended after {waited:?} with a grace of 1 s"
+    );
+    let status = server.wait_exit(Duration::from_secs(10));
+    assert!(status.is_some_and(|s| s.success()), "{status:?}");
+}

@@ -63,6 +63,7 @@ pub async fn serve(config: ServerConfig) -> Result<()> {
     health
         .set_serving::<GestureServiceServer<GrpcService>>()
         .await;
+    let shutdown = shutdown_signal();
     // Tests and scripts read the bound addresses from this line.
     println!("qpgesture serving: grpc={grpc_addr} http={http_addr}");
     let _ = std::io::stdout().flush();
@@ -72,7 +73,7 @@ pub async fn serve(config: ServerConfig) -> Result<()> {
         state.default_database
     );
 
-    shutdown_signal().await;
+    shutdown.await;
     let grace = state.limits.shutdown_grace;
     tracing::info!(
         "shutting down: {} stream(s) running, up to {} s to finish",
@@ -190,25 +191,21 @@ async fn warm(state: &Arc<AppState>) -> Result<()> {
     Ok(())
 }
 
-async fn shutdown_signal() {
-    let ctrl_c = tokio::signal::ctrl_c();
+/// Registers for SIGTERM at once, so that a SIGTERM right after the ready line drains the
+/// server instead of killing it; the future ends on SIGTERM or Ctrl-C.
+fn shutdown_signal() -> impl std::future::Future<Output = ()> {
     #[cfg(unix)]
-    {
-        use tokio::signal::unix::{signal, SignalKind};
-        match signal(SignalKind::terminate()) {
-            Ok(mut term) => {
-                tokio::select! {
-                    _ = ctrl_c => {}
-                    _ = term.recv() => {}
-                }
+    let term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
+    async move {
+        let ctrl_c = tokio::signal::ctrl_c();
+        #[cfg(unix)]
+        if let Some(mut term) = term {
+            tokio::select! {
+                _ = ctrl_c => {}
+                _ = term.recv() => {}
             }
-            Err(_) => {
-                let _ = ctrl_c.await;
-            }
+            return;
         }
-    }
-    #[cfg(not(unix))]
-    {
         let _ = ctrl_c.await;
     }
 }
