@@ -147,6 +147,7 @@ pub struct StreamConfigJson {
     pub seed: u64,
     pub controls: Option<ControlsJson>,
     pub latency: Option<LatencyJson>,
+    pub without_words: bool,
 }
 
 impl StreamConfigJson {
@@ -163,6 +164,7 @@ impl StreamConfigJson {
                 word_wait_ms: l.word_wait_ms,
                 lookahead_codes: l.lookahead_codes,
             }),
+            without_words: self.without_words,
         })
     }
 }
