@@ -4,6 +4,7 @@
 //! Skipped with a note when setup has not made the default models.
 
 mod server_common;
+mod speech_common;
 
 use base64::Engine as _;
 use serde_json::json;

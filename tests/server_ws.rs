@@ -5,6 +5,7 @@
 //! frees its place. Skipped with a note when setup has not made the default models.
 
 mod server_common;
+mod speech_common;
 
 use futures::{SinkExt, StreamExt};
 use serde_json::{json, Value};

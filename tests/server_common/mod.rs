@@ -3,13 +3,10 @@
 //! offline `generate` gives for it in-process.
 #![allow(dead_code)]
 
-use indicatif::ProgressBar;
-use qpgesture::corpus::synth::{self, SynthOptions};
-use qpgesture::corpus::{read_wav, read_words, Word};
+use qpgesture::corpus::{read_wav, Word};
 use qpgesture::database::default_path;
 use qpgesture::engine::{self, OfflineConfig, Speech};
-use qpgesture::models::set::card_path;
-use qpgesture::models::{default_dir, ModelSet, Role, SessionConfig};
+use qpgesture::models::{default_dir, ModelSet, SessionConfig};
 use qpgesture::stream::{ControlsRequest, ServedDatabase};
 use std::io::{BufRead, BufReader};
 use std::net::SocketAddr;
@@ -21,16 +18,7 @@ use tokio::io::{AsyncReadExt, AsyncWriteExt};
 
 /// False, with a note, when setup has not made the default database and text encoder.
 pub fn setup_present() -> bool {
-    for path in [card_path(&default_dir(), Role::TextEncoder), default_path()] {
-        if !path.is_file() {
-            eprintln!(
-                "skipped: {} is absent (made by scripts/setup.sh)",
-                path.display()
-            );
-            return false;
-        }
-    }
-    true
+    super::speech_common::defaults_present()
 }
 
 /// `qpgesture serve` on 127.0.0.1 port 0, started and ready.
@@ -247,27 +235,7 @@ pub struct Take {
 impl Take {
     pub fn make(seconds: f64) -> Take {
         let tmp = tempfile::tempdir().expect("tempdir");
-        let out = tmp.path().join("speech");
-        synth::generate(
-            &SynthOptions {
-                out: out.clone(),
-                minutes: seconds / 60.0,
-                seed: 5,
-                takes: Some(1),
-                take_seconds: None,
-                jobs: 1,
-            },
-            &ProgressBar::hidden(),
-        )
-        .unwrap_or_else(|e| panic!("synth-corpus failed (is espeak-ng installed?): {e}"));
-        let wav = std::fs::read_dir(&out)
-            .expect("dir")
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .find(|p| p.extension().is_some_and(|x| x == "wav"))
-            .expect("wav");
-        let words = read_words(&wav.with_extension("TextGrid"))
-            .or_else(|_| read_words(&wav.with_extension("json")))
-            .expect("words");
+        let (wav, words) = super::speech_common::synthetic_take(tmp.path(), 5, seconds);
         let (samples, info) = read_wav(&wav).expect("wav");
         assert_eq!((info.sample_rate, info.channels), (16_000, 1));
         let mut reader = hound::WavReader::open(&wav).expect("wav");
