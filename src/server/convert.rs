@@ -208,3 +208,41 @@ pub fn end(e: &SessionEnd) -> pb::StreamEnd {
         frames: frames(&e.frames),
     }
 }
+
+/// Every served database as `ListDatabases` (and `/v1/info`) describe it.
+pub fn database_infos(state: &super::state::AppState) -> Vec<pb::DatabaseInfo> {
+    state
+        .databases
+        .values()
+        .map(|d| {
+            let h = d.database().header();
+            pb::DatabaseInfo {
+                name: d.name.clone(),
+                is_default: d.name == state.default_database,
+                positions: h.counts.positions as u64,
+                seconds: h.counts.frames as f64 / h.fps,
+                codebook_size: h.counts.codebook_size as u32,
+                sentences: h.counts.sentences as u64,
+                audio_features: h.settings.audio_features.is_some(),
+                file_bytes: d.database().file_size() as u64,
+            }
+        })
+        .collect()
+}
+
+/// The steps of a whole-utterance generation, each with its own 32 frames.
+pub fn generated_steps(result: &super::generate::GenerateResult) -> Vec<pb::GestureStep> {
+    let per_step = crate::matching::matcher::STEP_FRAMES;
+    let n = result.frames.len();
+    result
+        .steps
+        .iter()
+        .map(|s| {
+            let mut m = step_record(s);
+            let a = (s.planned.first_frame as usize).min(n);
+            let b = (a + per_step).min(n);
+            m.frames = frames(&result.frames[a..b]);
+            m
+        })
+        .collect()
+}

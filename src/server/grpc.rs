@@ -72,18 +72,7 @@ impl pb::gesture_service_server::GestureService for GrpcService {
         let result = generate(&self.state, job, "grpc")
             .await
             .map_err(|e| grpc_status(&e))?;
-        let per_step = crate::matching::matcher::STEP_FRAMES;
-        let steps = result
-            .steps
-            .iter()
-            .map(|s| {
-                let mut m = convert::step_record(s);
-                let a = (s.planned.first_frame as usize).min(result.frames.len());
-                let b = (a + per_step).min(result.frames.len());
-                m.frames = convert::frames(&result.frames[a..b]);
-                m
-            })
-            .collect();
+        let steps = convert::generated_steps(&result);
         Ok(Response::new(pb::GenerateResponse {
             steps,
             frames: result.total_frames,
@@ -96,24 +85,7 @@ impl pb::gesture_service_server::GestureService for GrpcService {
         &self,
         _request: Request<pb::ListDatabasesRequest>,
     ) -> Result<Response<pb::ListDatabasesResponse>, Status> {
-        let databases = self
-            .state
-            .databases
-            .values()
-            .map(|d| {
-                let h = d.database().header();
-                pb::DatabaseInfo {
-                    name: d.name.clone(),
-                    is_default: d.name == self.state.default_database,
-                    positions: h.counts.positions as u64,
-                    seconds: h.counts.frames as f64 / h.fps,
-                    codebook_size: h.counts.codebook_size as u32,
-                    sentences: h.counts.sentences as u64,
-                    audio_features: h.settings.audio_features.is_some(),
-                    file_bytes: d.database().file_size() as u64,
-                }
-            })
-            .collect();
+        let databases = convert::database_infos(&self.state);
         Ok(Response::new(pb::ListDatabasesResponse { databases }))
     }
 }

@@ -69,20 +69,18 @@ async fn metrics(State(state): State<Arc<AppState>>) -> impl IntoResponse {
 
 /// The server's version, databases (as gRPC `ListDatabases` gives them), limits and load.
 async fn info(State(state): State<Arc<AppState>>) -> impl IntoResponse {
-    let databases: Vec<_> = state
-        .databases
-        .values()
+    let databases: Vec<_> = convert::database_infos(&state)
+        .into_iter()
         .map(|d| {
-            let h = d.database().header();
             json!({
                 "name": d.name,
-                "isDefault": d.name == state.default_database,
-                "positions": h.counts.positions,
-                "seconds": h.counts.frames as f64 / h.fps,
-                "codebookSize": h.counts.codebook_size,
-                "sentences": h.counts.sentences,
-                "audioFeatures": h.settings.audio_features.is_some(),
-                "fileBytes": d.database().file_size(),
+                "isDefault": d.is_default,
+                "positions": d.positions,
+                "seconds": d.seconds,
+                "codebookSize": d.codebook_size,
+                "sentences": d.sentences,
+                "audioFeatures": d.audio_features,
+                "fileBytes": d.file_bytes,
             })
         })
         .collect();
@@ -220,17 +218,9 @@ async fn generate_response(
     if let Some(text) = result.bvh {
         return Ok(([(header::CONTENT_TYPE, "text/plain; charset=utf-8")], text).into_response());
     }
-    let per_step = crate::matching::matcher::STEP_FRAMES;
-    let steps = result
-        .steps
-        .iter()
-        .map(|s| {
-            let mut m = convert::step_record(s);
-            let a = (s.planned.first_frame as usize).min(result.frames.len());
-            let b = (a + per_step).min(result.frames.len());
-            m.frames = convert::frames(&result.frames[a..b]);
-            StepJson::from(m)
-        })
+    let steps = convert::generated_steps(&result)
+        .into_iter()
+        .map(StepJson::from)
         .collect();
     Ok(Json(GenerateJsonResponse {
         database: result.database,
