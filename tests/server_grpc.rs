@@ -1,7 +1,10 @@
 //! The gRPC server end to end (issue 4): the release binary on port 0 and a tonic client.
 //! Skipped with a note when setup has not made the default database and text encoder.
 
+mod server_common;
 mod speech_common;
+
+use server_common::Server;
 
 use qpgesture::corpus::{read_wav, Word};
 use qpgesture::database::{default_path, Database};
@@ -10,9 +13,7 @@ use qpgesture::matching::matcher::Controls;
 use qpgesture::models::{default_dir, ModelSet, SessionConfig};
 use qpgesture::server::proto as pb;
 use qpgesture::server::proto::gesture_service_client::GestureServiceClient;
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 use tokio::sync::mpsc;
 use tokio_stream::wrappers::ReceiverStream;
@@ -22,89 +23,15 @@ fn ready() -> bool {
     speech_common::defaults_present()
 }
 
-/// The release server as a child process, killed on drop.
-struct Server {
-    child: Child,
-    grpc: String,
-    http: String,
+async fn client(server: &Server) -> GestureServiceClient<tonic::transport::Channel> {
+    GestureServiceClient::connect(format!("http://{}", server.grpc))
+        .await
+        .expect("connect")
+        .max_decoding_message_size(64 << 20)
 }
 
-impl Server {
-    fn start(extra: &[&str]) -> Server {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_qpgesture"))
-            .args([
-                "serve",
-                "--grpc-addr",
-                "127.0.0.1:0",
-                "--http-addr",
-                "127.0.0.1:0",
-            ])
-            .args(extra)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .expect("start qpgesture serve");
-        let stdout = child.stdout.take().expect("stdout");
-        let mut line = String::new();
-        BufReader::new(stdout)
-            .read_line(&mut line)
-            .expect("the serving line");
-        let field = |key: &str| {
-            line.split_whitespace()
-                .find_map(|w| w.strip_prefix(key))
-                .unwrap_or_else(|| panic!("no {key} in {line:?}"))
-                .to_string()
-        };
-        Server {
-            grpc: format!("http://{}", field("grpc=")),
-            http: field("http="),
-            child,
-        }
-    }
-
-    async fn client(&self) -> GestureServiceClient<tonic::transport::Channel> {
-        GestureServiceClient::connect(self.grpc.clone())
-            .await
-            .expect("connect")
-            .max_decoding_message_size(64 << 20)
-    }
-
-    /// `/metrics` over plain HTTP/1.1.
-    fn metrics(&self) -> String {
-        use std::io::{Read, Write};
-        let mut s = std::net::TcpStream::connect(&self.http).expect("http");
-        write!(
-            s,
-            "GET /metrics HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n"
-        )
-        .expect("write");
-        let mut out = String::new();
-        s.read_to_string(&mut out).expect("read");
-        out
-    }
-
-    fn active_streams(&self) -> u64 {
-        self.metrics()
-            .lines()
-            .find_map(|l| l.strip_prefix("qpgesture_active_streams "))
-            .and_then(|v| v.trim().parse().ok())
-            .expect("the active-streams gauge")
-    }
-
-    fn terminate(&self) {
-        let status = Command::new("kill")
-            .args(["-TERM", &self.child.id().to_string()])
-            .status()
-            .expect("kill");
-        assert!(status.success());
-    }
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
+async fn active_streams(server: &Server) -> u64 {
+    server.metric("qpgesture_active_streams").await as u64
 }
 
 /// A synthetic take (speaker seed 5, not the database's): its WAV and words.
@@ -184,7 +111,7 @@ async fn run_stream(
     requests: Vec<pb::StreamRequest>,
     pause: Duration,
 ) -> Received {
-    let mut client = server.client().await;
+    let mut client = client(server).await;
     let (tx, rx) = mpsc::channel(16);
     tokio::spawn(async move {
         for r in requests {
@@ -299,8 +226,7 @@ async fn a_stream_in_100_ms_chunks_gets_every_step_with_the_codes_of_generate() 
     check_complete(&got, &want, frames);
 
     // ListDatabases and the health service answer.
-    let list = server
-        .client()
+    let list = client(&server)
         .await
         .list_databases(pb::ListDatabasesRequest {})
         .await
@@ -308,7 +234,7 @@ async fn a_stream_in_100_ms_chunks_gets_every_step_with_the_codes_of_generate() 
         .into_inner();
     assert_eq!(list.databases.len(), 1);
     assert!(list.databases[0].is_default && list.databases[0].positions > 0);
-    let channel = tonic::transport::Channel::from_shared(server.grpc.clone())
+    let channel = tonic::transport::Channel::from_shared(format!("http://{}", server.grpc))
         .expect("uri")
         .connect()
         .await
@@ -497,7 +423,7 @@ async fn a_client_that_leaves_frees_its_session_and_a_full_server_refuses_at_onc
         return;
     }
     let server = Server::start(&["--max-streams", "1"]);
-    let mut client = server.client().await;
+    let mut client = client(&server).await;
     let (tx, rx) = mpsc::channel(16);
     tx.send(msg(pb::stream_request::Event::Config(config(1))))
         .await
@@ -517,7 +443,7 @@ async fn a_client_that_leaves_frees_its_session_and_a_full_server_refuses_at_onc
         first.event,
         Some(pb::stream_response::Event::Header(_))
     ));
-    assert_eq!(server.active_streams(), 1);
+    assert_eq!(active_streams(&server).await, 1);
 
     // A second stream is refused at once.
     let got = run_stream(
@@ -533,7 +459,7 @@ async fn a_client_that_leaves_frees_its_session_and_a_full_server_refuses_at_onc
     drop(tx);
     drop(client);
     let start = Instant::now();
-    while server.active_streams() != 0 {
+    while active_streams(&server).await != 0 {
         assert!(
             start.elapsed() < Duration::from_secs(5),
             "the session was not freed"
@@ -565,7 +491,7 @@ async fn sigterm_ends_running_streams_with_unavailable_within_the_grace() {
         return;
     }
     let mut server = Server::start(&["--shutdown-grace-seconds", "1"]);
-    let mut client = server.client().await;
+    let mut client = client(&server).await;
     let (tx, rx) = mpsc::channel(16);
     tx.send(msg(pb::stream_request::Event::Config(config(1))))
         .await
@@ -595,6 +521,8 @@ async fn sigterm_ends_running_streams_with_unavailable_within_the_grace() {
     assert!(status.message().contains("shutting down"), "{status:?}");
     assert!(took < Duration::from_secs(3), "{took:?}");
     drop(tx);
-    let exit = server.child.wait().expect("wait");
+    let exit = server
+        .wait_exit(Duration::from_secs(10))
+        .expect("the server exits");
     assert!(exit.success(), "{exit:?}");
 }
