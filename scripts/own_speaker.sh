@@ -55,6 +55,9 @@ repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd -P)"
 bin="$repo/target/release/qpgesture"
 py="$repo/models/.venv/bin/python"
 defaults="$repo/models/default"
+# The venv holds the pinned dependencies, not the package itself: the helper script imports
+# qpgesture_models from the source tree.
+export PYTHONPATH="$repo/models${PYTHONPATH:+:$PYTHONPATH}"
 
 die() { printf '\nown_speaker: %s\n' "$*" >&2; exit 1; }
 
