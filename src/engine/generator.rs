@@ -44,16 +44,11 @@ impl<'a> Generator<'a> {
     }
 
     /// Matches `planned` with the embedding of its context (`None` without words, or when text
-    /// is off) and, for the cosine audio ablation, the continuous features of its window.
-    pub fn step(
-        &mut self,
-        planned: PlannedStep,
-        text: Option<&[f32]>,
-        audio_features: Option<&[f32]>,
-    ) -> Result<StepRecord> {
+    /// is off); the cosine audio ablation reads the window's features from `planned`.
+    pub fn step(&mut self, planned: PlannedStep, text: Option<&[f32]>) -> Result<StepRecord> {
         let input = StepInput {
             audio_window: &planned.audio_window,
-            audio_features,
+            audio_features: planned.audio_features.as_deref(),
             text,
             state: &self.state,
         };

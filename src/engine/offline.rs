@@ -93,8 +93,7 @@ pub fn generate(
                 (Some(sentence), true) => Some(embedder.embed(sentence)?),
                 _ => None,
             };
-            let features = planned.audio_features.clone();
-            let record = generator.step(planned, text.as_deref(), features.as_deref())?;
+            let record = generator.step(planned, text.as_deref())?;
             frames.extend(decoder.push(&record.choice.codes)?);
             steps.push(record);
         }

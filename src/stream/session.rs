@@ -469,11 +469,8 @@ impl Session {
             _ => None,
         };
         let text_us = started.elapsed().as_micros() as u64;
-        let features = planned.audio_features.clone();
         let started = Instant::now();
-        let record = self
-            .generator
-            .step(planned, text.as_deref(), features.as_deref())?;
+        let record = self.generator.step(planned, text.as_deref())?;
         let match_us = started.elapsed().as_micros() as u64;
         let started = Instant::now();
         let frames_start = self.frames_out;
