@@ -183,6 +183,33 @@ fn offline_codes(wav: &Path, words: &[Word], seed: u64) -> (Vec<Vec<u32>>, usize
     )
 }
 
+/// A synthetic take as the 16-bit bytes a client streams, its words, and what `generate` gives
+/// for exactly those bytes with `seed`: the codes and the frame count.
+struct Prepared {
+    _tmp: tempfile::TempDir,
+    bytes: Vec<u8>,
+    words: Vec<Word>,
+    want: Vec<Vec<u32>>,
+    frames: usize,
+}
+
+fn prepared(seconds: f64, seed: u64) -> Prepared {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (wav, words) = take(tmp.path(), seconds);
+    let (samples, _) = read_wav(&wav).expect("wav");
+    let bytes = s16_bytes(&samples);
+    let streamed_wav = tmp.path().join("streamed.wav");
+    write_s16(&streamed_wav, &bytes);
+    let (want, frames) = offline_codes(&streamed_wav, &words, seed);
+    Prepared {
+        _tmp: tmp,
+        bytes,
+        words,
+        want,
+        frames,
+    }
+}
+
 fn check_complete(got: &Received, want: &[Vec<u32>], frames: usize) {
     assert!(got.status.is_none(), "{:?}", got.status);
     let header = got.header.as_ref().expect("a header");
@@ -214,13 +241,13 @@ async fn a_stream_in_100_ms_chunks_gets_every_step_with_the_codes_of_generate() 
     if !ready() {
         return;
     }
-    let tmp = tempfile::tempdir().expect("tempdir");
-    let (wav, words) = take(tmp.path(), 12.0);
-    let (samples, _) = read_wav(&wav).expect("wav");
-    let bytes = s16_bytes(&samples);
-    let streamed_wav = tmp.path().join("streamed.wav");
-    write_s16(&streamed_wav, &bytes);
-    let (want, frames) = offline_codes(&streamed_wav, &words, 7);
+    let Prepared {
+        bytes,
+        words,
+        want,
+        frames,
+        ..
+    } = prepared(12.0, 7);
     let server = Server::start(&[]);
     let got = run_stream(&server, healthy_requests(&bytes, &words, 7), Duration::ZERO).await;
     check_complete(&got, &want, frames);
@@ -266,13 +293,13 @@ async fn every_bad_input_gets_its_status_while_a_healthy_stream_runs_to_its_end(
     if !ready() {
         return;
     }
-    let tmp = tempfile::tempdir().expect("tempdir");
-    let (wav, words) = take(tmp.path(), 10.0);
-    let (samples, _) = read_wav(&wav).expect("wav");
-    let bytes = s16_bytes(&samples);
-    let streamed_wav = tmp.path().join("streamed.wav");
-    write_s16(&streamed_wav, &bytes);
-    let (want, frames) = offline_codes(&streamed_wav, &words, 11);
+    let Prepared {
+        bytes,
+        words,
+        want,
+        frames,
+        ..
+    } = prepared(10.0, 11);
     let server = Server::start(&["--max-message-bytes", "200000"]);
     let cfg = |f: &dyn Fn(&mut pb::StreamConfig)| {
         let mut c = config(1);
