@@ -259,3 +259,53 @@ fn real_text_encoder_matches_sentence_transformers() {
         r.worst
     );
 }
+
+/// The property cross-stream text batching rests on: with the real encoder, a sentence's
+/// embedding is the same bit for bit alone and in any batch, whatever the other sentences, their
+/// number, their lengths and its place among them.
+#[test]
+fn real_text_encoder_gives_a_sentence_the_same_bits_in_every_batch() {
+    let path = card_path(&default_dir(), Role::TextEncoder);
+    if !path.is_file() {
+        eprintln!(
+            "skipped: {} is absent (scripts/setup.sh exports the text encoder)",
+            path.display()
+        );
+        return;
+    }
+    let te = TextEncoder::load(&path, &config()).unwrap();
+    let vocabulary: Vec<&str> = "i you we they think big small no yes here there is are the a \
+        market house went home show me other way round please what about it really very red left \
+        side over and then all after long day at work hand know this that right so do"
+        .split_whitespace()
+        .collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let sentences: Vec<String> = (0..48)
+        .map(|_| {
+            let n = rng.random_range(1..=24);
+            (0..n)
+                .map(|_| vocabulary[rng.random_range(0..vocabulary.len())])
+                .collect::<Vec<_>>()
+                .join(" ")
+        })
+        .collect();
+    let alone: Vec<Vec<f32>> = sentences
+        .iter()
+        .map(|s| te.embed(&[s.as_str()]).unwrap().remove(0))
+        .collect();
+    for trial in 0..40 {
+        let n = rng.random_range(2..=16);
+        let picks: Vec<usize> = (0..n)
+            .map(|_| rng.random_range(0..sentences.len()))
+            .collect();
+        let batch: Vec<&str> = picks.iter().map(|&i| sentences[i].as_str()).collect();
+        let rows = te.embed(&batch).unwrap();
+        for (row, &i) in rows.iter().zip(&picks) {
+            assert_eq!(
+                row, &alone[i],
+                "trial {trial}: {:?} in a batch of {n}",
+                sentences[i]
+            );
+        }
+    }
+}

@@ -280,6 +280,40 @@ async fn a_stream_in_100_ms_chunks_gets_every_step_with_the_codes_of_generate() 
     );
 }
 
+/// Streams running together share the text encoder's batches, and batched or not (with
+/// `--text-batch 0`) every stream still gets `generate`'s codes.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn concurrent_streams_share_text_batches_and_keep_the_codes_of_generate() {
+    if !ready() {
+        return;
+    }
+    let Prepared {
+        bytes,
+        words,
+        want,
+        frames,
+        ..
+    } = prepared(12.0, 7);
+    for (flags, batched) in [(&[][..], true), (&["--text-batch", "0"][..], false)] {
+        let server = Server::start(flags);
+        let streams = (0..4)
+            .map(|_| run_stream(&server, healthy_requests(&bytes, &words, 7), Duration::ZERO));
+        for got in futures::future::join_all(streams).await {
+            check_complete(&got, &want, frames);
+        }
+        let runs = server.metric("qpgesture_text_batch_sentences_count").await;
+        let sentences = server.metric("qpgesture_text_batch_sentences_sum").await;
+        if batched {
+            assert!(
+                runs > 0.0 && sentences >= runs,
+                "{runs} runs, {sentences} sentences"
+            );
+        } else {
+            assert_eq!(runs, 0.0, "--text-batch 0 batches nothing");
+        }
+    }
+}
+
 /// One bad stream: its requests, the status it must end with, and words its message must hold.
 struct Bad {
     name: &'static str,

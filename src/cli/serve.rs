@@ -46,6 +46,10 @@ pub struct ServeArgs {
     /// Threads inside each ONNX session.
     #[arg(long, env = "QPGESTURE_INTRA_THREADS", default_value_t = 1)]
     pub intra_threads: usize,
+    /// The most sentences one text encoder run batches across streams (0: no batching; each
+    /// step embeds its own sentence).
+    #[arg(long, env = "QPGESTURE_TEXT_BATCH", default_value_t = 32)]
+    pub text_batch: usize,
     /// Streams open at once; more are refused (RESOURCE_EXHAUSTED, HTTP 429).
     #[arg(long, env = "QPGESTURE_MAX_STREAMS", default_value_t = Limits::default().max_streams)]
     pub max_streams: usize,
@@ -94,6 +98,7 @@ struct FileConfig {
     compute_threads: Option<usize>,
     compute_queue: Option<usize>,
     intra_threads: Option<usize>,
+    text_batch: Option<usize>,
     max_streams: Option<usize>,
     max_message_bytes: Option<usize>,
     max_chunk_seconds: Option<f64>,
@@ -165,6 +170,7 @@ impl ServeArgs {
             http_addr,
             compute_queue,
             intra_threads,
+            text_batch,
             max_streams,
             max_message_bytes,
             max_chunk_seconds,
@@ -242,6 +248,7 @@ impl ServeArgs {
             compute_threads: self.compute_threads.unwrap_or(cores).max(1),
             compute_queue: self.compute_queue.max(1),
             intra_threads: self.intra_threads.max(1),
+            text_batch: self.text_batch,
             limits,
         })
     }

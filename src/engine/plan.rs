@@ -250,6 +250,20 @@ impl StepPlanner {
         (self.words_until <= need).then_some(need)
     }
 
+    /// The contexts of the next steps (at most `limit`, from the next one on) whose words are
+    /// all known, so that they will not change: what can be embedded before the steps are due.
+    pub fn settled_contexts(&self, limit: usize) -> Vec<(u64, String)> {
+        let radius = self.config.text_radius();
+        let end = self.total_steps().unwrap_or(u64::MAX);
+        (self.next..end)
+            .take(limit)
+            .take_while(|&k| self.words_until > PlanConfig::step_centre(k) + radius)
+            .filter_map(|k| {
+                sampling::context(&self.words, PlanConfig::step_centre(k), radius).map(|c| (k, c))
+            })
+            .collect()
+    }
+
     /// Whether the next step's audio has all arrived (or the speech has ended).
     pub fn audio_ready(&self) -> bool {
         if self.is_done() {

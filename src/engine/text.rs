@@ -7,8 +7,9 @@ use std::collections::HashMap;
 /// Sentences embedded so far, kept until this many; then the cache starts over.
 const CACHE_LIMIT: usize = 4096;
 
-/// Embeds one sentence at a time (a batch of one, so an embedding never depends on what it was
-/// batched with), caching repeats.
+/// Embeds context sentences one at a time, caching repeats; embeddings made elsewhere (batched
+/// across streams) can be handed in. Either way a sentence gets the same bits, as
+/// [`TextEncoder::embed`] explains.
 #[derive(Debug, Clone)]
 pub struct ContextEmbedder {
     encoder: TextEncoder,
@@ -27,18 +28,26 @@ impl ContextEmbedder {
         if let Some(e) = self.cache.get(sentence) {
             return Ok(e.clone());
         }
-        let e = self
-            .encoder
-            .embed(&[sentence])?
-            .into_iter()
-            .next()
-            .map(|e| unit(&e))
-            .unwrap_or_default();
+        let raw = self.encoder.embed(&[sentence])?.into_iter().next();
+        let e = unit(&raw.unwrap_or_default());
+        self.remember(sentence.to_string(), e.clone());
+        Ok(e)
+    }
+
+    pub fn contains(&self, sentence: &str) -> bool {
+        self.cache.contains_key(sentence)
+    }
+
+    /// Caches `raw`, the encoder's output for `sentence` (normalised here, as `embed` does).
+    pub fn insert(&mut self, sentence: String, raw: &[f32]) {
+        self.remember(sentence, unit(raw));
+    }
+
+    fn remember(&mut self, sentence: String, e: Vec<f32>) {
         if self.cache.len() >= CACHE_LIMIT {
             self.cache.clear();
         }
-        self.cache.insert(sentence.to_string(), e.clone());
-        Ok(e)
+        self.cache.insert(sentence, e);
     }
 }
 

@@ -67,10 +67,26 @@ impl TextEncoder {
 
     /// Embeddings of a batch of sentences, in order; each has [`dim`](Self::dim) numbers.
     /// Sentences longer than `max_tokens` tokens (special tokens included) are truncated.
+    ///
+    /// Rows are padded to a multiple of 8 tokens, and a lone sentence runs as a batch of two
+    /// (itself twice). With both rules ONNX Runtime's CPU kernels give a sentence the same bits
+    /// in every batch, whatever the other rows (without them a row's bits change with the
+    /// padding's length modulo the SIMD width and between batches of one and of more); so
+    /// streams batched across each other give the codes an offline run gives.
+    /// `tests/models_runtime.rs` checks the property on the real encoder.
     pub fn embed(&self, sentences: &[&str]) -> Result<Vec<Vec<f32>>> {
-        if sentences.is_empty() {
-            return Ok(Vec::new());
+        match sentences {
+            [] => Ok(Vec::new()),
+            [one] => {
+                let mut rows = self.run_batch(&[one, one])?;
+                rows.truncate(1);
+                Ok(rows)
+            }
+            _ => self.run_batch(sentences),
         }
+    }
+
+    fn run_batch(&self, sentences: &[&str]) -> Result<Vec<Vec<f32>>> {
         let what = self.model.card().label();
         let encodings = self
             .tokenizer
@@ -114,8 +130,11 @@ impl TextEncoder {
     }
 }
 
-/// The tokenizer with truncation to `max_tokens` and padding to the longest in each batch (the
-/// file's own pad token and id are kept when it has them).
+const PAD_MULTIPLE: usize = 8;
+
+/// The tokenizer with truncation to `max_tokens` and padding to the longest in each batch,
+/// rounded up to a multiple of [`PAD_MULTIPLE`] (the file's own pad token and id are kept when
+/// it has them).
 fn load_tokenizer(what: &str, path: &Path, max_tokens: usize) -> Result<Tokenizer> {
     let mut tok = Tokenizer::from_file(path).map_err(|e| {
         Error::mismatch(
@@ -132,11 +151,14 @@ fn load_tokenizer(what: &str, path: &Path, max_tokens: usize) -> Result<Tokenize
     let padding = match tok.get_padding().cloned() {
         Some(p) => PaddingParams {
             strategy: PaddingStrategy::BatchLongest,
-            pad_to_multiple_of: None,
+            pad_to_multiple_of: Some(PAD_MULTIPLE),
             ..p
         },
         None => {
-            let mut p = PaddingParams::default();
+            let mut p = PaddingParams {
+                pad_to_multiple_of: Some(PAD_MULTIPLE),
+                ..PaddingParams::default()
+            };
             if let Some(id) = tok.token_to_id(&p.pad_token) {
                 p.pad_id = id;
             }

@@ -71,5 +71,8 @@ pub struct ServerConfig {
     pub compute_queue: usize,
     /// Threads inside each ONNX session.
     pub intra_threads: usize,
+    /// The most sentences one run of the text encoder batches across streams; 0 turns the
+    /// batching off (each step embeds its sentence on the compute pool).
+    pub text_batch: usize,
     pub limits: Limits,
 }

@@ -153,7 +153,7 @@ where
                 (s, outputs, Some(end))
             }
         };
-        session = Some(s);
+        session = Some(prefetch_text(state, s).await?);
         for o in outputs {
             if matches!(o, Output::Step(_)) && !first_step_seen {
                 first_step_seen = true;
@@ -240,6 +240,20 @@ async fn sleep_until(deadline: Option<Instant>) {
         Some(d) => tokio::time::sleep_until(tokio::time::Instant::from_std(d)).await,
         None => std::future::pending().await,
     }
+}
+
+/// Embeds the sentences of the session's coming steps through the database's text batcher
+/// (when the server batches), so that the steps find them cached.
+async fn prefetch_text(state: &AppState, mut session: Session) -> Result<Session> {
+    let Some(batcher) = state.text.get(&session.served().name) else {
+        return Ok(session);
+    };
+    let sentences = session.contexts_to_embed();
+    if !sentences.is_empty() {
+        let raw = batcher.embed(sentences.clone()).await?;
+        session.add_embeddings(sentences, &raw)?;
+    }
+    Ok(session)
 }
 
 /// Runs `f` on the compute pool, noting the queue's depth.

@@ -30,6 +30,8 @@ pub struct Metrics {
     pub step_latency_seconds: Histogram,
     pub first_step_latency_seconds: Histogram,
     pub compute_queue_depth: Gauge,
+    pub text_batch_sentences: Histogram,
+    pub text_queue_depth: Gauge,
 }
 
 impl Metrics {
@@ -46,6 +48,9 @@ impl Metrics {
             step_latency_seconds: Histogram::new(exponential_buckets(50e-6, 2.0, 17)),
             first_step_latency_seconds: Histogram::new(exponential_buckets(1e-3, 2.0, 14)),
             compute_queue_depth: Gauge::default(),
+            // 1 to 128 sentences.
+            text_batch_sentences: Histogram::new(exponential_buckets(1.0, 2.0, 8)),
+            text_queue_depth: Gauge::default(),
             registry: Registry::default(),
         };
         registry.register(
@@ -88,6 +93,16 @@ impl Metrics {
             "compute_queue_depth",
             "Jobs waiting for a compute worker",
             m.compute_queue_depth.clone(),
+        );
+        registry.register(
+            "text_batch_sentences",
+            "Distinct sentences per run of the text encoder batched across streams",
+            m.text_batch_sentences.clone(),
+        );
+        registry.register(
+            "text_queue_depth",
+            "Text embedding requests waiting for the batcher",
+            m.text_queue_depth.clone(),
         );
         Metrics { registry, ..m }
     }

@@ -22,6 +22,7 @@ pub mod pool;
 pub mod proto;
 pub mod run;
 pub mod state;
+pub mod text_batch;
 pub mod ws;
 
 pub use config::{Limits, ServerConfig};

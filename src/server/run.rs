@@ -3,9 +3,11 @@
 
 use super::config::ServerConfig;
 use super::grpc::GrpcService;
+use super::metrics::Metrics;
 use super::pool::ComputePool;
 use super::proto::gesture_service_server::GestureServiceServer;
 use super::state::AppState;
+use super::text_batch::TextBatcher;
 use crate::engine::{self, OfflineConfig, Speech};
 use crate::models::{ModelSet, SessionConfig};
 use crate::stream::ServedDatabase;
@@ -169,11 +171,27 @@ fn load(config: &ServerConfig) -> Result<AppState> {
         None => config.databases[0].name.clone(),
     };
     let pool = ComputePool::new(config.compute_threads, config.compute_queue)?;
+    let metrics = Arc::new(Metrics::new());
+    let mut text = BTreeMap::new();
+    if config.text_batch > 0 {
+        for (name, served) in &databases {
+            let batcher = TextBatcher::start(
+                name,
+                served.models.text.clone(),
+                config.text_batch,
+                config.compute_queue,
+                metrics.clone(),
+            )?;
+            text.insert(name.clone(), batcher);
+        }
+    }
     Ok(AppState::new(
         databases,
         default,
         config.limits.clone(),
         pool,
+        metrics,
+        text,
     ))
 }
 

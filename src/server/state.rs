@@ -4,6 +4,7 @@
 use super::config::Limits;
 use super::metrics::Metrics;
 use super::pool::ComputePool;
+use super::text_batch::TextBatcher;
 use crate::stream::ServedDatabase;
 use crate::{Error, Result};
 use std::collections::BTreeMap;
@@ -27,8 +28,11 @@ pub struct AppState {
     pub databases: BTreeMap<String, Arc<ServedDatabase>>,
     pub default_database: String,
     pub limits: Limits,
-    pub metrics: Metrics,
+    pub metrics: Arc<Metrics>,
     pub pool: ComputePool,
+    /// Per database, the text encoder batched across its streams (none: each step embeds its
+    /// own sentence on the compute pool).
+    pub text: BTreeMap<String, TextBatcher>,
     active: AtomicUsize,
     ready: AtomicBool,
     phase: watch::Sender<Phase>,
@@ -40,13 +44,16 @@ impl AppState {
         default_database: String,
         limits: Limits,
         pool: ComputePool,
+        metrics: Arc<Metrics>,
+        text: BTreeMap<String, TextBatcher>,
     ) -> AppState {
         AppState {
             databases,
             default_database,
             limits,
-            metrics: Metrics::new(),
+            metrics,
             pool,
+            text,
             active: AtomicUsize::new(0),
             ready: AtomicBool::new(false),
             phase: watch::channel(Phase::Running).0,

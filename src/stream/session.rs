@@ -149,6 +149,9 @@ pub struct SessionEnd {
     pub stats: SessionStats,
 }
 
+/// How many coming steps [`Session::contexts_to_embed`] looks at.
+const CONTEXTS_AHEAD: usize = 8;
+
 pub struct Session {
     served: Arc<ServedDatabase>,
     settings: StreamSettings,
@@ -159,6 +162,8 @@ pub struct Session {
     generator: Generator<'static>,
     decoder: Option<FrameDecoder>,
     embedder: ContextEmbedder,
+    /// Steps before this one had their settled contexts handed out by `contexts_to_embed`.
+    contexts_handed_until: u64,
     /// Source-rate samples received.
     samples_in: u64,
     last_word_start: f64,
@@ -214,6 +219,7 @@ impl Session {
             resampler: StreamResampler::new(settings.sample_rate, SAMPLE_RATE)?,
             quantizer: served.models.audio.stream(),
             embedder: ContextEmbedder::new(served.models.text.clone()),
+            contexts_handed_until: 0,
             mel,
             planner,
             generator,
@@ -230,6 +236,42 @@ impl Session {
             served,
             settings,
         })
+    }
+
+    /// Sentences of the coming steps whose contexts are settled and not yet embedded, each
+    /// handed out once, so that a caller can embed them ahead of time, batched with other
+    /// streams' (then [`Session::add_embeddings`]). A step whose sentence was not handed back
+    /// embeds it itself, with the same result.
+    pub fn contexts_to_embed(&mut self) -> Vec<String> {
+        if !self.settings.controls.ablation.text {
+            return Vec::new();
+        }
+        let mut out: Vec<String> = Vec::new();
+        for (k, sentence) in self.planner.settled_contexts(CONTEXTS_AHEAD) {
+            if k < self.contexts_handed_until {
+                continue;
+            }
+            self.contexts_handed_until = k + 1;
+            if !self.embedder.contains(&sentence) && !out.contains(&sentence) {
+                out.push(sentence);
+            }
+        }
+        out
+    }
+
+    /// Hands in the text encoder's raw outputs for sentences from [`Session::contexts_to_embed`].
+    pub fn add_embeddings(&mut self, sentences: Vec<String>, raw: &[Vec<f32>]) -> Result<()> {
+        if sentences.len() != raw.len() {
+            return Err(Error::Internal(format!(
+                "{} embeddings for {} sentences",
+                raw.len(),
+                sentences.len()
+            )));
+        }
+        for (sentence, e) in sentences.into_iter().zip(raw) {
+            self.embedder.insert(sentence, e);
+        }
+        Ok(())
     }
 
     pub fn settings(&self) -> &StreamSettings {
