@@ -1,6 +1,9 @@
 //! One full matching step (DESIGN.md §6, §8) on a synthetic 4-hour database of the paper's sizes:
 //! 108,000 code positions in clips of 20–80, 512 codes, 9-symbol audio windows over a 102,400
 //! alphabet, 384-d text over deduplicated sentences, 16-d phase per frame, 135-d signatures.
+//! `QPGESTURE_BENCH_HOURS=H` (default 4) generates H hours instead: 27,000 positions per hour,
+//! the clips and the distinct sentences growing with it, everything else as at 4 hours; each size
+//! is deterministic, and 4 hours is the database the README's numbers were measured on.
 //!
 //! The matcher runs on the data as `Database::match_data` hands it out: with the
 //! [`MatchIndex`] (sliding audio index, compact text) built once. Before timing, the first 100
@@ -15,6 +18,10 @@
 //! With `QPGESTURE_BENCH_EXPORT=DIR` it writes the database, the queries, the states the stream
 //! passed through, Rust's choices and its timings to DIR as `.npy` / JSON, for
 //! `bench/authors_loop.py` (see bench/README.md). `bash bench/run_step_comparison.sh` runs both.
+//!
+//! With `QPGESTURE_BENCH_JSON=FILE` it also writes what it printed as one JSON object (the
+//! database's counts, generation and index times, memory, every timing), for
+//! `scripts/performance.sh`.
 //!
 //! Run: `cargo bench --bench matching_step` (`-- NAME` runs criterion only on the variants whose
 //! name contains NAME; `-- none` skips it).
@@ -31,7 +38,10 @@ use std::io::Write;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-const POSITIONS: usize = 108_000;
+/// Code positions per hour of motion: 60 fps, 8 frames a code.
+const POSITIONS_PER_HOUR: f64 = 3600.0 * 60.0 / CODE_FRAMES as f64;
+/// The default size, in hours: the database of bench/README.md.
+const DEFAULT_HOURS: f64 = 4.0;
 const CODES: usize = 512;
 const GROUP: u32 = 320;
 const WINDOW: usize = 9;
@@ -159,8 +169,9 @@ struct Query {
     text: Vec<f32>,
 }
 
-/// Generation, deterministic from seed 2023 (documented in bench/README.md):
-/// 1. Clips of 20–80 positions (uniform) until 108,000 positions (a short remainder joins the
+/// Generation of `positions` positions (108,000 for 4 hours), deterministic from seed 2023
+/// (documented in bench/README.md):
+/// 1. Clips of 20–80 positions (uniform) until `positions` (a short remainder joins the
 ///    last clip).
 /// 2. Codes: per clip a walk that stays on its code with probability 0.3 and otherwise draws
 ///    from a Zipf law (s = 0.8) over the shuffled 512 codes; frequencies are the code counts.
@@ -172,14 +183,14 @@ struct Query {
 /// 5. Phase: per clip and channel an amplitude (0.2–1.2, slowly varying) and a frequency
 ///    (0.5–3 Hz at 60 fps); frame values A·sin(2πS), A·cos(2πS).
 /// 6. Signatures: 45 joints × 3, a rest pose plus per-code offsets; joint heights are the y's.
-fn database() -> Db {
+fn database(positions: usize) -> Db {
     let mut rng = ChaCha8Rng::seed_from_u64(2023);
     // 1.
     let mut lengths = Vec::new();
     let mut total = 0;
-    while total < POSITIONS {
-        let len = rng.random_range(20..=80).min(POSITIONS - total);
-        if len < 20 {
+    while total < positions {
+        let len = rng.random_range(20..=80).min(positions - total);
+        if len < 20 && !lengths.is_empty() {
             *lengths.last_mut().expect("a clip") += len;
         } else {
             lengths.push(len);
@@ -197,14 +208,14 @@ fn database() -> Db {
     let topics: Vec<f32> = (0..TOPICS * TEXT_DIM).map(|_| noise(&mut rng)).collect();
 
     let mut db = Db {
-        codes: Vec::with_capacity(POSITIONS),
-        clips: Vec::with_capacity(POSITIONS),
-        has_step: Vec::with_capacity(POSITIONS),
-        audio_windows: Vec::with_capacity(POSITIONS * WINDOW),
-        sentences: Vec::with_capacity(POSITIONS),
+        codes: Vec::with_capacity(positions),
+        clips: Vec::with_capacity(positions),
+        has_step: Vec::with_capacity(positions),
+        audio_windows: Vec::with_capacity(positions * WINDOW),
+        sentences: Vec::with_capacity(positions),
         sentence_embeddings: Vec::new(),
-        first_frames: Vec::with_capacity(POSITIONS),
-        phase: Vec::with_capacity(POSITIONS * CODE_FRAMES * PHASE_DIM),
+        first_frames: Vec::with_capacity(positions),
+        phase: Vec::with_capacity(positions * CODE_FRAMES * PHASE_DIM),
         signatures: Vec::new(),
         pose_order: Vec::new(),
         frequency: Vec::new(),
@@ -286,7 +297,7 @@ fn database() -> Db {
     }
     db.frequency = counts
         .iter()
-        .map(|&n| n as f32 / POSITIONS as f32)
+        .map(|&n| n as f32 / positions as f32)
         .collect();
     db
 }
@@ -480,7 +491,7 @@ fn f32s(x: &[f32]) -> Vec<u8> {
 /// from, and Rust's choices, for bench/authors_loop.py.
 fn export(dir: &Path, db: &Db, data: &MatchData, queries: &[Query]) {
     std::fs::create_dir_all(dir).expect("export folder");
-    let p = POSITIONS;
+    let p = db.codes.len();
     let s = db.sentence_embeddings.len() / TEXT_DIM;
     let f = db.phase.len() / PHASE_DIM;
     write_npy(dir, "codes", "<u4", &[p], &u32s(&db.codes));
@@ -544,34 +555,80 @@ fn export(dir: &Path, db: &Db, data: &MatchData, queries: &[Query]) {
     write_npy(dir, "rust_text_won", "|u1", &[QUERIES], &winners);
 }
 
+/// This process's `VmRSS` and `VmHWM` from /proc/self/status, in kB (0 where unavailable).
+fn memory_kb() -> (u64, u64) {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    let field = |name: &str| {
+        status
+            .lines()
+            .find_map(|l| l.strip_prefix(name))
+            .and_then(|v| v.split_whitespace().next())
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0)
+    };
+    (field("VmRSS:"), field("VmHWM:"))
+}
+
+/// The size asked for by `QPGESTURE_BENCH_HOURS` (default 4 h), and its positions.
+fn size() -> (f64, usize) {
+    let hours = match std::env::var("QPGESTURE_BENCH_HOURS") {
+        Ok(h) => match h.parse::<f64>() {
+            Ok(h) if h > 0.0 && h <= 1000.0 => h,
+            _ => panic!("QPGESTURE_BENCH_HOURS must be a number of hours in (0, 1000], not {h:?}"),
+        },
+        Err(_) => DEFAULT_HOURS,
+    };
+    (hours, (hours * POSITIONS_PER_HOUR).round() as usize)
+}
+
+fn timing_json(tm: &Timing, steps: usize) -> serde_json::Value {
+    serde_json::json!({
+        "p50_us": tm.p50_us, "p99_us": tm.p99_us, "max_us": tm.max_us, "mean_us": tm.mean_us,
+        "steps": steps,
+    })
+}
+
 fn main() {
     // `cargo bench` passes --bench; `cargo test --benches` does not: then run a few steps
     // without timing anything.
     let benching = std::env::args().any(|a| a == "--bench");
+    let (hours, positions) = size();
     let t = Instant::now();
-    let db = database();
+    let db = database(positions);
     let plain = MatchData::new(db.parts()).expect("match data");
     let built = t.elapsed().as_secs_f64();
     // What `Database::match_data` hands out: the sliding audio index and the compact text,
     // built and checked once per database.
+    let (rss_before_index, _) = memory_kb();
     let t_index = Instant::now();
     let index = MatchIndex::build(&plain).expect("match index");
     let index_s = t_index.elapsed().as_secs_f64();
+    let (rss_after_index, _) = memory_kb();
     let t_check = Instant::now();
     let data = plain.with_index(&index).expect("indexed match data");
     let check_s = t_check.elapsed().as_secs_f64();
+    // The compact text's own arrays (the bulk of the index; the audio index's are private).
+    let compact_text_bytes = index.text.codes.len()
+        + 4 * (index.text.scales.len() + index.text.residual_norms.len() + index.text.norms.len());
     let queries = queries(&db);
     let sentences = db.sentence_embeddings.len() / TEXT_DIM;
     let with_words = db.sentences.iter().filter(|&&s| s != NO_SENTENCE).count();
     let codes_used = db.frequency.iter().filter(|&&f| f > 0.0).count();
+    let frame_hours = data.frame_count() as f64 / 60.0 / 3600.0;
     println!(
-        "synthetic database: {POSITIONS} positions in {} clips, {} frames ({:.2} h at 60 fps), \
-         {codes_used} of {CODES} codes used, {sentences} distinct sentences, {with_words} positions \
-         with words; built in {built:.1} s; matcher index built in {index_s:.2} s, checked in \
-         {check_s:.2} s",
+        "synthetic database: {positions} positions in {} clips, {} frames ({frame_hours:.2} h at \
+         60 fps), {codes_used} of {CODES} codes used, {sentences} distinct sentences, {with_words} \
+         positions with words; built in {built:.1} s; matcher index built in {index_s:.2} s, \
+         checked in {check_s:.2} s",
         db.clip_count,
         data.frame_count(),
-        data.frame_count() as f64 / 60.0 / 3600.0,
+    );
+    println!(
+        "memory: RSS {:.1} MB before the index, {:.1} MB after (+{:.1} MB); compact text {:.1} MB",
+        rss_before_index as f64 / 1e3,
+        rss_after_index as f64 / 1e3,
+        (rss_after_index as f64 - rss_before_index as f64) / 1e3,
+        compact_text_bytes as f64 / 1e6,
     );
     if !benching {
         for v in VARIANTS {
@@ -581,14 +638,19 @@ fn main() {
     }
     // The indexed steps choose what the plain ones choose (src/matching/matcher/fast_path_tests.rs
     // checks this on small databases; here on this one).
+    let t_same = Instant::now();
     for v in VARIANTS {
         same_choices(&plain, &data, &queries, &controls_for(v), 100);
     }
-    println!("the indexed and the plain step chose the same over 100 steps of each variant");
+    println!(
+        "the indexed and the plain step chose the same over 100 steps of each variant ({:.1} s)",
+        t_same.elapsed().as_secs_f64()
+    );
     let steps = std::env::var("QPGESTURE_BENCH_STEPS")
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(TIMED_STEPS);
+    let mut plain_json = serde_json::Map::new();
     if std::env::var_os("QPGESTURE_BENCH_PLAIN").is_some() {
         for v in VARIANTS {
             let tm = time_steps(&plain, &queries, &controls_for(v), steps);
@@ -597,6 +659,7 @@ fn main() {
                  mean {:.1} µs",
                 tm.p50_us, tm.p99_us, tm.max_us, tm.mean_us
             );
+            plain_json.insert(v.to_string(), timing_json(&tm, steps));
         }
     }
     let export_dir = std::env::var_os("QPGESTURE_BENCH_EXPORT");
@@ -606,6 +669,7 @@ fn main() {
     }
 
     let mut json = Vec::new();
+    let mut indexed = serde_json::Map::new();
     for v in VARIANTS {
         let tm = time_steps(&data, &queries, &controls_for(v), steps);
         println!(
@@ -618,6 +682,7 @@ fn main() {
              \"steps\": {steps}}}",
             tm.p50_us, tm.p99_us, tm.max_us, tm.mean_us
         ));
+        indexed.insert(v.to_string(), timing_json(&tm, steps));
     }
     if let Some(dir) = &export_dir {
         std::fs::write(
@@ -626,13 +691,52 @@ fn main() {
         )
         .expect("write timings");
     }
+    let (rss_end, hwm_end) = memory_kb();
+    println!(
+        "memory: RSS {:.1} MB, peak (VmHWM) {:.1} MB",
+        rss_end as f64 / 1e3,
+        hwm_end as f64 / 1e3
+    );
+
+    if let Some(path) = std::env::var_os("QPGESTURE_BENCH_JSON") {
+        let summary = serde_json::json!({
+            "hours": hours,
+            "positions": positions,
+            "clips": db.clip_count,
+            "frames": data.frame_count(),
+            "frame_hours": frame_hours,
+            "codes_used": codes_used,
+            "sentences": sentences,
+            "positions_with_words": with_words,
+            "generate_s": built,
+            "index_build_s": index_s,
+            "index_check_s": check_s,
+            "compact_text_bytes": compact_text_bytes,
+            "rss_before_index_kb": rss_before_index,
+            "rss_after_index_kb": rss_after_index,
+            "rss_end_kb": rss_end,
+            "vmhwm_kb": hwm_end,
+            "steps": steps,
+            "indexed": indexed,
+            "plain": plain_json,
+        });
+        let text = serde_json::to_string_pretty(&summary).expect("summary JSON");
+        std::fs::write(&path, text + "\n").expect("write the summary JSON");
+        println!("summary written to {}", Path::new(&path).display());
+    }
 
     let mut c = Criterion::default()
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(4))
         .sample_size(20)
         .configure_from_args();
-    let mut group = c.benchmark_group("matching_step_4h_108k");
+    // The default size keeps the group name of the earlier runs.
+    let group_name = if hours == DEFAULT_HOURS {
+        "matching_step_4h_108k".to_string()
+    } else {
+        format!("matching_step_{hours}h_{positions}")
+    };
+    let mut group = c.benchmark_group(group_name);
     for v in VARIANTS {
         let controls = controls_for(v);
         let mut stream = Stream::new(&data, &queries, &controls);
