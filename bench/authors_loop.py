@@ -27,7 +27,7 @@ distances (Levenshtein distances are small integers: many ties) and equal code c
 codes differently from the Rust matcher (ties to the lower code id); the chosen codes then differ
 although both compute the same rule. `--stable` uses a stable argsort to check that they agree.
 
-Usage: python bench/authors_loop.py DIR [--steps 2] [--max-seconds 60] [--stable]
+Usage: python bench/authors_loop.py DIR [--steps 2] [--max-seconds 60] [--stable] [--json OUT]
 DIR is what `QPGESTURE_BENCH_EXPORT=DIR cargo bench --bench matching_step` wrote.
 """
 
@@ -232,6 +232,7 @@ def main():
     ap.add_argument("--steps", type=int, default=2, help="steps to time (default 2)")
     ap.add_argument("--max-seconds", type=float, default=60.0, help="start no step after this many seconds (default 60)")
     ap.add_argument("--stable", action="store_true", help="stable argsort (ties by code id, as Rust): to check agreement, not the authors' code")
+    ap.add_argument("--json", help="also write the timings, the agreement and the ratio to this JSON file")
     args = ap.parse_args()
     global ARGSORT_KIND
     if args.stable:
@@ -261,12 +262,37 @@ def main():
     mean = sum(times) / len(times)
     parts = ", ".join(f"{k} {v / len(times):.3f} s" for k, v in timings.items())
     print(f"PY   authors' loop: {len(times)} steps, mean {mean:.2f} s per step ({parts}); same codes as Rust in {agree} of {len(times)}")
+    out = {
+        "positions": int(len(db["codes"])),
+        "clips": knn.n_db_seq,
+        "sentences": int(len(db["sentence_embeddings"])),
+        "stable_argsort": bool(args.stable),
+        "step_seconds": times,
+        "mean_seconds": mean,
+        "parts_seconds": {k: v / len(times) for k, v in timings.items()},
+        "same_codes_as_rust": int(agree),
+        "versions": versions(),
+    }
     rust_path = os.path.join(args.dir, "rust_timings.json")
     if os.path.exists(rust_path):
         with open(rust_path) as f:
             full = json.load(f)["full"]
         p50, p99 = full["p50_us"] * 1e-6, full["p99_us"] * 1e-6
+        out.update(rust_full=full, ratio_p50=mean / p50, ratio_p99=mean / p99)
         print(f"RATIO authors' Python step / Rust step: {mean / p50:,.0f}x against the Rust p50 ({full['p50_us']:.0f} µs), {mean / p99:,.0f}x against its p99 ({full['p99_us']:.0f} µs)")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(out, f, indent=1)
+            f.write("\n")
+
+
+def versions():
+    """The versions the timings depend on (scikit-learn's input validation dominates the text pass)."""
+    import platform
+
+    import sklearn
+
+    return {"python": platform.python_version(), "numpy": np.__version__, "scikit-learn": sklearn.__version__, "Levenshtein": getattr(Levenshtein, "__version__", "?")}
 
 
 if __name__ == "__main__":
