@@ -277,7 +277,8 @@ class Report:
             rate = secs / t["wall_s"] if t["wall_s"] else 0
             self.w(f"| {name} | {secs:.1f} | {t['wall_s']:.2f} | {cpu:.0f} % | {mb(t['max_rss_kb'])} | {rate:.1f} | {self.load_of(part)} |")
         self.w()
-        self.w(f"{corpus['takes']} takes; the database file: {db['db_file_bytes'] / 1e6:.1f} MB. The wall times include")
+        takes = f"{corpus['takes']} take" + ("" if corpus["takes"] == 1 else "s")
+        self.w(f"{takes}; the database file: {db['db_file_bytes'] / 1e6:.1f} MB. The wall times include")
         self.w("starting the process and loading the models; `build-db`'s own last line, which times the build")
         self.w("itself:")
         self.w()
@@ -312,7 +313,13 @@ class Report:
         self.w("its `/proc/PID/status` one second after `/readyz` answered, and again after one warm-up")
         self.w("stream, idle. The database file is memory-mapped: its pages count in `RssFile` as they are")
         self.w("touched; `RssAnon` holds what the server built from it (the matcher index, decoded tables)")
-        self.w("and the ONNX models (the text encoder alone is about 90 MB).")
+        models = self.out / "server" / "models.txt"
+        if models.exists():
+            sizes = {pathlib.Path(l.split()[0]).name: int(l.split()[1]) for l in models.read_text().splitlines() if l.strip()}
+            listed = ", ".join(f"{k} {v / 1e6:.1f} MB" for k, v in sorted(sizes.items()))
+            self.w(f"and the ONNX models (the files: {listed}).")
+        else:
+            self.w("and the ONNX models.")
         self.w()
         self.w("| | VmRSS MB | RssAnon MB | RssFile MB | VmHWM MB |")
         self.w("|---|---:|---:|---:|---:|")
@@ -325,6 +332,17 @@ class Report:
         self.w("|---|---:|---:|---:|---:|---|---:|")
         for d in info.get("databases", []):
             self.w(f"| {d['name']} | {d['positions']:,} | {d['seconds']:.1f} | {d['sentences']:,} | {d['codebookSize']} | {d['audioFeatures']} | {d['fileBytes']:,} |")
+        self.w()
+        minutes = sum(d["seconds"] for d in info.get("databases", [])) / 60
+        self.w(f"The default database holds {minutes:.1f} minutes of motion (mirrored copies included), not the")
+        b = self.out / "build"
+        rate = read_json(b / "corpus.json")["audio_seconds"] / read_json(b / "build_db_time.json")["wall_s"]
+        self.w("4 hours of the DESIGN.md target, which this run does not build (2 hours of takes mirrored: at")
+        self.w(f"the `build-db` rate above, {2 * 3600 / rate / 60:.0f} minutes, plus the corpus).")
+        bench = {hours_key(p.stem): read_json(p) for p in (self.out / "bench").glob("step_*h.json")}
+        if 4.0 in bench:
+            self.w(f"For scale: the benchmark's 4-hour synthetic matcher data above (not a `.qpgdb`: no motion")
+            self.w(f"frames, no decoder tables, no models) peaked at {mb(bench[4.0]['vmhwm_kb'])} MB of RSS in its own process.")
         self.w()
         self.w("Command:")
         self.w()

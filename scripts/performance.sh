@@ -169,6 +169,7 @@ mem >"$out/server/mem_ready.txt"
 curl -sf "http://$http/v1/info" >"$out/server/info.json"
 curl -sf "http://$http/metrics" >"$out/server/metrics_ready.txt" || true
 stat -c '{"db_file_bytes": %s}' "$db_file" >"$out/server/db_file.json"
+stat -c '%n %s' models/default/*.onnx >"$out/server/models.txt"
 load server after
 
 # A warm-up stream (lazy allocations, first ONNX runs), then the idle RSS: the "0 streams" level.
