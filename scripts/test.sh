@@ -9,5 +9,6 @@ echo
 echo "==> cargo test"
 cargo test --release
 echo
-echo "==> pytest (models/)"
+echo "==> pytest (models/, bench/)"
+models/.venv/bin/python -m pytest -q bench
 cd models && .venv/bin/python -m pytest -q
