@@ -1,0 +1,3 @@
+//! Evaluation of generated motion (`qpgesture eval`).
+
+pub mod speech;

@@ -1,0 +1,3 @@
+//! The speech-dependent metrics of `qpgesture eval`.
+
+pub mod onsets;
