@@ -176,15 +176,15 @@ pub fn peak_pick(x: &[f64], p: &PeakPick) -> Vec<usize> {
     };
     let mut peaks = Vec::new();
     let mut last: Option<usize> = None;
-    for i in 0..n {
-        if x[i] <= 0.0 {
+    for (i, &v) in x.iter().enumerate() {
+        if v <= 0.0 {
             continue;
         }
-        let maxed = window(i, p.pre_max, p.post_max).iter().all(|&v| v <= x[i]);
+        let maxed = window(i, p.pre_max, p.post_max).iter().all(|&w| w <= v);
         let avg = window(i, p.pre_avg, p.post_avg);
         let mean = avg.iter().sum::<f64>() / avg.len().max(1) as f64;
         let far = last.is_none_or(|l| i > l + p.wait);
-        if maxed && x[i] >= mean + p.delta && far {
+        if maxed && v >= mean + p.delta && far {
             peaks.push(i);
             last = Some(i);
         }
