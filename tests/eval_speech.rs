@@ -1,0 +1,152 @@
+//! The speech metrics end to end on a small synthetic take (one minute, seed 7): the natural
+//! motion's own arm speed must find the rule beats far above the time-shuffled control, and a
+//! motion shifted against its speech must lose that.
+//!
+//! Needs espeak-ng (the synthetic speaker's voice); skips with a message without it.
+
+use indicatif::ProgressBar;
+use qpgesture::corpus::synth::{self, SynthOptions};
+use qpgesture::eval::speech::{self, SpeechInputs};
+use qpgesture::motion::{bvh, Motion, Quat};
+use qpgesture::ErrorKind;
+use std::path::{Path, PathBuf};
+
+const ARM_JOINTS: [&str; 8] = [
+    "RightShoulder",
+    "RightArm",
+    "RightForeArm",
+    "RightHand",
+    "LeftShoulder",
+    "LeftArm",
+    "LeftForeArm",
+    "LeftHand",
+];
+
+/// A one-minute, one-take corpus of seed 7, or `None` (with a message) without espeak-ng.
+fn corpus(tmp: &Path) -> Option<(PathBuf, String)> {
+    let dir = tmp.join("corpus");
+    let options = SynthOptions {
+        out: dir.clone(),
+        minutes: 1.0,
+        seed: 7,
+        takes: Some(1),
+        take_seconds: None,
+        jobs: 1,
+    };
+    match synth::generate(&options, &ProgressBar::hidden()) {
+        Ok(manifest) => Some((dir, manifest.takes[0].name.clone())),
+        Err(e) if e.kind() == ErrorKind::Unavailable => {
+            eprintln!("skipping: the synthetic speaker needs espeak-ng ({e})");
+            None
+        }
+        Err(e) => panic!("synth-corpus failed: {e}"),
+    }
+}
+
+/// A crude arm speed: forward kinematics of the 8 arm joints (world position of each joint's
+/// origin), the mean over them of |Δp| · fps (cm/s), the first frame repeating the second's.
+fn arm_speed(m: &Motion) -> Vec<f64> {
+    let joints: Vec<usize> = ARM_JOINTS
+        .iter()
+        .map(|n| m.skeleton.find(n).expect("BEAT's arm joints"))
+        .collect();
+    let positions: Vec<Vec<[f64; 3]>> = m
+        .frames
+        .iter()
+        .map(|f| {
+            let mut rot: Vec<Quat> = Vec::with_capacity(f.rotations.len());
+            let mut pos: Vec<[f64; 3]> = Vec::with_capacity(f.rotations.len());
+            for (i, j) in m.skeleton.joints.iter().enumerate() {
+                let (q, p) = match j.parent {
+                    Some(pa) => {
+                        let o = rot[pa].rotate(f.translations[i]);
+                        let b = pos[pa];
+                        (
+                            rot[pa] * f.rotations[i],
+                            [b[0] + o[0], b[1] + o[1], b[2] + o[2]],
+                        )
+                    }
+                    None => (f.rotations[i], f.translations[i]),
+                };
+                rot.push(q);
+                pos.push(p);
+            }
+            joints.iter().map(|&j| pos[j]).collect()
+        })
+        .collect();
+    let mut speed: Vec<f64> = positions
+        .windows(2)
+        .map(|w| {
+            let total: f64 = w[0]
+                .iter()
+                .zip(&w[1])
+                .map(|(a, b)| {
+                    ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt()
+                })
+                .sum();
+            total / joints.len() as f64 * m.fps
+        })
+        .collect();
+    if let Some(&first) = speed.first() {
+        speed.insert(0, first);
+    }
+    speed
+}
+
+#[test]
+fn natural_synthetic_motion_scores_above_its_shuffled_control() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let Some((dir, name)) = corpus(tmp.path()) else {
+        return;
+    };
+    let (motion, _) = bvh::read(&dir.join(format!("{name}.bvh"))).expect("bvh");
+    let speed = arm_speed(&motion);
+    let rules = dir.join(format!("{name}.rules.json"));
+    let wav = dir.join(format!("{name}.wav"));
+    let inputs = SpeechInputs {
+        speed: &speed,
+        fps: motion.fps,
+        audio: Some(&wav),
+        rules: Some(&rules),
+        codes: None,
+        database: None,
+        corpus: None,
+    };
+    let report = speech::evaluate(&inputs).expect("speech metrics");
+    eprint!("{}", report.describe());
+    let a = report.audio_appropriateness.as_ref().expect("audio part");
+    assert!(a.beats >= 10, "{} rule beats", a.beats);
+    assert!(
+        a.share >= 0.8 && a.share >= a.control_share + 0.3,
+        "natural motion: {} against control {}",
+        a.share,
+        a.control_share
+    );
+
+    // The same motion 0.8 s late against its speech (circularly): the beats' peaks move away.
+    let shift = (0.8 * motion.fps) as usize;
+    let mut late = speed.clone();
+    late.rotate_right(shift);
+    let shifted = speech::evaluate(&SpeechInputs {
+        speed: &late,
+        ..inputs
+    })
+    .expect("speech metrics");
+    let s = shifted.audio_appropriateness.expect("audio part");
+    eprintln!(
+        "shifted by 0.8 s: {:.3} (control {:.3})",
+        s.share, s.control_share
+    );
+    assert!(s.share < a.share - 0.3, "{} vs {}", s.share, a.share);
+
+    // Beat alignment runs on the real speech: onsets near the word count, scores in (0, 1].
+    let b = report.beat_alignment.as_ref().expect("beat alignment");
+    assert!(b.onsets >= 20 && b.motion_beats >= 10, "{b:?}");
+    for score in [b.bailando, b.beat, b.bailando_motion_side] {
+        assert!(score > 0.0 && score <= 1.0, "{b:?}");
+    }
+    // BEAT's wider σ can only score higher than Bailando's on the same beats.
+    assert!(b.beat >= b.bailando);
+    let json = serde_json::to_value(&report).expect("report serialises");
+    assert!(json["text_appropriateness"].is_null());
+}
