@@ -9,7 +9,7 @@ use qpgesture::corpus::synth::{self, SynthOptions};
 use qpgesture::eval::speech::{self, SpeechInputs};
 use qpgesture::motion::{bvh, Motion, Quat};
 use qpgesture::ErrorKind;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 const ARM_JOINTS: [&str; 8] = [
     "RightShoulder",
@@ -22,19 +22,18 @@ const ARM_JOINTS: [&str; 8] = [
     "LeftHand",
 ];
 
-/// A one-minute, one-take corpus of seed 7, or `None` (with a message) without espeak-ng.
-fn corpus(tmp: &Path) -> Option<(PathBuf, String)> {
-    let dir = tmp.join("corpus");
+/// A synthetic corpus in `dir` (its take names), or `None` (with a message) without espeak-ng.
+fn corpus(dir: &Path, seed: u64, minutes: f64, takes: usize) -> Option<Vec<String>> {
     let options = SynthOptions {
-        out: dir.clone(),
-        minutes: 1.0,
-        seed: 7,
-        takes: Some(1),
+        out: dir.to_path_buf(),
+        minutes,
+        seed,
+        takes: Some(takes),
         take_seconds: None,
-        jobs: 1,
+        jobs: 2,
     };
     match synth::generate(&options, &ProgressBar::hidden()) {
-        Ok(manifest) => Some((dir, manifest.takes[0].name.clone())),
+        Ok(manifest) => Some(manifest.takes.iter().map(|t| t.name.clone()).collect()),
         Err(e) if e.kind() == ErrorKind::Unavailable => {
             eprintln!("skipping: the synthetic speaker needs espeak-ng ({e})");
             None
@@ -96,9 +95,11 @@ fn arm_speed(m: &Motion) -> Vec<f64> {
 #[test]
 fn natural_synthetic_motion_scores_above_its_shuffled_control() {
     let tmp = tempfile::tempdir().expect("temp dir");
-    let Some((dir, name)) = corpus(tmp.path()) else {
+    let dir = tmp.path().join("corpus");
+    let Some(names) = corpus(&dir, 7, 1.0, 1) else {
         return;
     };
+    let name = &names[0];
     let (motion, _) = bvh::read(&dir.join(format!("{name}.bvh"))).expect("bvh");
     let speed = arm_speed(&motion);
     let rules = dir.join(format!("{name}.rules.json"));
@@ -149,4 +150,87 @@ fn natural_synthetic_motion_scores_above_its_shuffled_control() {
     assert!(b.beat >= b.bailando);
     let json = serde_json::to_value(&report).expect("report serialises");
     assert!(json["text_appropriateness"].is_null());
+}
+
+/// Runs `qpgesture generate` on the default database; the generated motion's arm speed.
+fn generate(audio: &Path, words: &Path, out: &Path, codes: &Path, extra: &[&str]) -> Vec<f64> {
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_qpgesture"))
+        .arg("generate")
+        .arg("--audio")
+        .arg(audio)
+        .arg("--words")
+        .arg(words)
+        .arg("--out")
+        .arg(out)
+        .arg("--codes")
+        .arg(codes)
+        .args(extra)
+        .status()
+        .expect("qpgesture runs");
+    assert!(status.success(), "generate failed: {status}");
+    let (motion, _) = bvh::read(out).expect("generated bvh");
+    arm_speed(&motion)
+}
+
+/// Text and audio appropriateness of the full system against the mismatched baseline, on the
+/// default database (the synthetic speaker, seed 1, 24 one-minute takes, as `scripts/setup.sh`
+/// builds it) with a held-out speech (seed 7). Slow (a 24-minute corpus is regenerated for its
+/// rules files): `cargo test --release --test eval_speech -- --ignored --nocapture`.
+#[test]
+#[ignore = "regenerates the default database's 24-minute source corpus (about 20 s)"]
+fn appropriateness_of_full_and_mismatched_on_the_default_database() {
+    let db = qpgesture::database::default_path();
+    if !db.exists() {
+        eprintln!("skipping: no default database at {}", db.display());
+        return;
+    }
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let sources = tmp.path().join("sources");
+    let speech_dir = tmp.path().join("speech");
+    if corpus(&sources, 1, 24.0, 24).is_none() {
+        return;
+    }
+    let Some(names) = corpus(&speech_dir, 7, 1.0, 1) else {
+        return;
+    };
+    let name = &names[0];
+    let wav = speech_dir.join(format!("{name}.wav"));
+    let words = speech_dir.join(format!("{name}.json"));
+    let rules = speech_dir.join(format!("{name}.rules.json"));
+    let mut reports = Vec::new();
+    for (label, extra) in [("full", vec![]), ("mismatched", vec!["--mismatched"])] {
+        let out = tmp.path().join(format!("{label}.bvh"));
+        let codes = tmp.path().join(format!("{label}.codes.json"));
+        let speed = generate(&wav, &words, &out, &codes, &extra);
+        let report = speech::evaluate(&SpeechInputs {
+            speed: &speed,
+            fps: 60.0,
+            audio: None,
+            rules: Some(&rules),
+            codes: Some(&codes),
+            database: Some(&db),
+            corpus: Some(&sources),
+        })
+        .expect("speech metrics");
+        eprintln!("{label}:\n{}", report.describe());
+        reports.push(report);
+    }
+    let text = |i: usize| reports[i].text_appropriateness.clone().expect("text part");
+    let (full, mismatched) = (text(0), text(1));
+    // The same speech's keywords and database: the same events and chance level.
+    assert!(full.keywords >= 10, "{full:?}");
+    assert_eq!(
+        (full.keywords, full.chance_share),
+        (mismatched.keywords, mismatched.chance_share)
+    );
+    // Measured (seed 7 against the default database): full 3 of 20, mismatched 1 of 20, chance
+    // 0.043. The step that text matching picks starts up to 0.4 s (3 codes) from its word, so
+    // the segment it plays can end before its source gesture's stroke; this records the
+    // ordering, not a margin.
+    assert!(
+        full.gesture_share >= mismatched.gesture_share,
+        "text: full {} vs mismatched {}",
+        full.gesture_share,
+        mismatched.gesture_share
+    );
 }

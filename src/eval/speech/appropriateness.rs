@@ -23,7 +23,10 @@ pub struct AudioParams {
     pub window_s: f64,
     /// Gaussian smoothing of the speed before its peaks (σ, seconds).
     pub peak_sigma_s: f64,
-    /// Peaks less prominent than this (cm/s, scipy's `peak_prominences`) are ignored.
+    /// Peaks less prominent than this (cm/s, scipy's `peak_prominences`) are ignored. 3 cm/s
+    /// keeps every beat of the synthetic speaker's own motion (its beats' peaks stand 5–10 cm/s
+    /// above their surroundings in the 8 joints' mean speed) and drops the small bumps that
+    /// would inflate the control; at 10 cm/s half the natural beats are lost (measured on seed 7).
     pub min_prominence: f64,
     /// Random-time draws of the control.
     pub shuffles: usize,
@@ -36,7 +39,7 @@ impl Default for AudioParams {
         AudioParams {
             window_s: 0.15,
             peak_sigma_s: 2.0 / 60.0,
-            min_prominence: 1.0,
+            min_prominence: 3.0,
             shuffles: 100,
             seed: 5,
         }
