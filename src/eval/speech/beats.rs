@@ -12,8 +12,10 @@
 //!   audio beats librosa onsets backtracked to the preceding RMS minimum, and `GAHR(pose, audio,
 //!   σ = 0.3 s)`: again the mean over the **audio** beats of `exp(−min d² / (2σ²))`.
 //!
-//! Here both use one speed curve (the mean speed of the arm joints) and [`crate::eval::speech::
-//! onsets::detect`]'s raw onsets (no backtracking; see [`BeatParams`]).
+//! Here both use one speed curve (the mean speed of the arm joints; BEAT scores one joint) and
+//! the onsets of [`super::onsets`]: raw for Bailando's score, backtracked to the RMS minimum
+//! ([`super::backtrack`]) for BEAT's. Bailando's music beats are a per-frame beat flag of its
+//! dataset's music features; speech has no musical beat, so both use onsets.
 
 use serde::Serialize;
 

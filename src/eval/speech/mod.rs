@@ -1,7 +1,8 @@
 //! The speech-dependent metrics of `qpgesture eval`, on a motion given as its speed curve (the
 //! mean speed of the arm joints, cm/s per frame) at a frame rate:
 //!
-//! - [`onsets`]: audio onsets (librosa's default `onset_detect`, at 16 kHz);
+//! - [`onsets`]: audio onsets (librosa's default `onset_detect`, at 16 kHz), and [`backtrack`]:
+//!   BEAT's onsets moved back to the preceding RMS minimum;
 //! - [`beats`]: kinematic beats (speed minima) and the beat alignment scores of Bailando and
 //!   BEAT;
 //! - [`rules`]: the synthetic speaker's `NAME.rules.json`;
@@ -11,6 +12,7 @@
 //! [`evaluate`] runs every metric whose inputs are given.
 
 pub mod appropriateness;
+pub mod backtrack;
 pub mod beats;
 pub mod onsets;
 pub mod rules;
@@ -60,8 +62,11 @@ pub struct BeatAlignment {
     pub motion_beats: usize,
     /// Bailando's code: over the audio beats, σ = `bailando_sigma_s`.
     pub bailando: f64,
-    /// BEAT's code: over the audio beats, σ = `beat_sigma_s`.
+    /// BEAT's code: over the audio beats backtracked to the preceding RMS minimum, σ =
+    /// `beat_sigma_s`.
     pub beat: f64,
+    /// The same on the raw onsets.
+    pub beat_raw_onsets: f64,
     /// Bailando's paper: over the motion beats, σ = `bailando_sigma_s`.
     pub bailando_motion_side: f64,
 }
@@ -98,13 +103,16 @@ pub fn evaluate_with(inputs: &SpeechInputs, params: &SpeechParams) -> Result<Spe
     let beat_alignment = match inputs.audio {
         Some(path) => {
             let (samples, _) = read_wav(path)?;
-            let audio = onsets::detect_with(&samples, crate::corpus::SAMPLE_RATE, &params.onsets)?;
+            let samples = onsets::at_rate(&samples, crate::corpus::SAMPLE_RATE, &params.onsets)?;
+            let audio = onsets::detect_at_rate(&samples, &params.onsets)?;
+            let backtracked = backtrack::backtrack_rms(&samples, &audio, &params.onsets);
             let b = &params.beats;
             Some(BeatAlignment {
                 onsets: audio.len(),
                 motion_beats: motion.len(),
                 bailando: beats::beat_alignment(&audio, &motion, b.bailando_sigma_s),
-                beat: beats::beat_alignment(&audio, &motion, b.beat_sigma_s),
+                beat: beats::beat_alignment(&backtracked, &motion, b.beat_sigma_s),
+                beat_raw_onsets: beats::beat_alignment(&audio, &motion, b.beat_sigma_s),
                 bailando_motion_side: beats::motion_beat_alignment(
                     &audio,
                     &motion,
@@ -228,8 +236,8 @@ impl SpeechReport {
             );
             let _ = writeln!(
                 s,
-                "beat alignment (BEAT): {:.4} (the same, σ = {:.3} s; onsets not backtracked)",
-                b.beat, p.beats.beat_sigma_s
+                "beat alignment (BEAT): {:.4} (the same on onsets backtracked to the preceding RMS minimum, σ = {:.3} s; {:.4} on the raw onsets)",
+                b.beat, p.beats.beat_sigma_s, b.beat_raw_onsets
             );
             let _ = writeln!(
                 s,

@@ -91,16 +91,24 @@ pub fn detect(samples: &[f32], sample_rate: u32) -> Result<Vec<f64>> {
 
 /// [`detect`] with explicit parameters.
 pub fn detect_with(samples: &[f32], sample_rate: u32, params: &OnsetParams) -> Result<Vec<f64>> {
+    let samples = at_rate(samples, sample_rate, params)?;
+    detect_at_rate(&samples, params)
+}
+
+/// `samples` at `params.sample_rate` (resampled when `sample_rate` differs).
+pub fn at_rate(samples: &[f32], sample_rate: u32, params: &OnsetParams) -> Result<Vec<f32>> {
     if sample_rate == 0 {
         return Err(Error::invalid("onsets: a sample rate of 0"));
     }
-    let resampled;
-    let samples = if sample_rate == params.sample_rate {
-        samples
+    if sample_rate == params.sample_rate {
+        Ok(samples.to_vec())
     } else {
-        resampled = resample(samples, sample_rate, params.sample_rate)?;
-        &resampled
-    };
+        resample(samples, sample_rate, params.sample_rate)
+    }
+}
+
+/// [`detect_with`] on samples already at `params.sample_rate`.
+pub fn detect_at_rate(samples: &[f32], params: &OnsetParams) -> Result<Vec<f64>> {
     let envelope = onset_strength(samples, params)?;
     let normalised = normalise(&envelope);
     let peaks = peak_pick(
