@@ -34,7 +34,8 @@ import numpy as np
 
 CARD_VERSION = 1
 DTYPES = {"float32": np.float32, "int64": np.int64}
-ROLES = ("audio_quantizer", "text_encoder", "vqvae_encoder", "vqvae_decoder", "phase_encoder")
+ROLES = ("audio_quantizer", "text_encoder", "vqvae_encoder", "vqvae_decoder", "phase_encoder",
+         "motion_encoder")
 
 Shape = Sequence["int | str"]
 

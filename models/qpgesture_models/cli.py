@@ -24,6 +24,7 @@ COMMAND_MODULES = [
     "train_phase",      # train-phase
     "export",           # export-vqvae, export-phase
     "plot_phase",       # plot-phase
+    "train_motion_ae",  # train-motion-ae, export-motion-encoder (FGD features)
     # audio quantizers and text encoder:
     "audio_melpq",      # fit-mel-pq
     "audio_oww",        # fit-oww-kmeans
