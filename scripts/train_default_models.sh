@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # Rebuilds the default models in models/default/ (everything but the text encoder, which
-# scripts/setup.sh exports): the gesture VQ-VAE, the phase autoencoder and the mel-pq audio
-# quantizer, trained on a synthetic speaker corpus and, where ../shared/data is present, the real
-# BEAT and ZEGGS takes too (weights and centroids hold none of their frames or samples).
+# scripts/setup.sh exports): the gesture VQ-VAE, the phase autoencoder, the motion encoder of the
+# FGD metric and the mel-pq audio quantizer, trained on a synthetic speaker corpus and, where
+# ../shared/data is present, the real BEAT and ZEGGS takes too (weights and centroids hold none
+# of their frames or samples; the motion encoder sees the synthetic speaker only).
 #
 #   scripts/train_default_models.sh [WORK_DIR]     (default: target/default-models)
 #
 # Settings through the environment: SEED (synthetic corpus seed, 1), MINUTES (24),
-# VQ_MINUTES / PHASE_MINUTES (time limits of the two trainings, 25 and 8), THREADS (2).
+# VQ_MINUTES / PHASE_MINUTES / MAE_MINUTES (time limits of the trainings, 25, 8 and 5), THREADS (2).
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 work="${1:-$repo/target/default-models}"
@@ -57,6 +58,14 @@ models train-phase --tensors "$work/train.safetensors" --out "$work/phase" --con
 models export-phase --checkpoint "$work/phase/checkpoint.pt" --out "$out" --notes "$notes"
 models plot-phase --checkpoint "$work/phase/checkpoint.pt" --tensors "$work/train.safetensors" \
   --out "$repo/docs/phase_channels.png"
+
+step "Motion encoder for FGD (after Yoon et al. 2020), on the synthetic speaker"
+# 15 joints' positions in cm at 30 fps from the synthetic takes alone (no real frame involved).
+"$bin" corpus positions "$work/synth" --out "$work/positions.safetensors" --fps 30
+models train-motion-ae --positions "$work/positions.safetensors" --out "$work/motion_ae" \
+  --seed 0 --threads "$threads" --time-limit "${MAE_MINUTES:-5}" --resume
+models export-motion-encoder --checkpoint "$work/motion_ae/checkpoint.pt" --out "$out" \
+  --notes "synthetic speaker seed $seed, $minutes min (corpus.json sha256 $synth_sha); 64-frame windows at 30 fps, stride 8"
 
 step "mel-pq audio quantizer"
 models fit-mel-pq --tensors "$work/train.safetensors" --out "$out" --seed 0 \

@@ -153,8 +153,10 @@ def train(positions_path, out, epochs=None, seed=1, resume=False, time_limit=Non
             print(f"time limit reached after epoch {epoch + 1}", file=sys.stderr)
             stopped_early = True
             break
-    if not history or start >= cfg.epochs:
-        raise SystemExit(f"nothing to do: {ckpt_path} already has {start} of {cfg.epochs} epochs")
+    if not history:
+        raise SystemExit(f"{ckpt_path}: no epoch trained")
+    if start >= cfg.epochs:  # a finished run resumed: nothing to do, and not an error (reruns)
+        print(f"{ckpt_path} already has {start} of {cfg.epochs} epochs", file=sys.stderr)
     m = summary(history)
     m["stopped_early"] = stopped_early
     return m
