@@ -25,6 +25,7 @@ COMMAND_MODULES = [
     "export",           # export-vqvae, export-phase
     "plot_phase",       # plot-phase
     "train_motion_ae",  # train-motion-ae, export-motion-encoder (FGD features)
+    "plot_eval",        # plot-speed-hist, plot-phase-pca, plot-codes
     # audio quantizers and text encoder:
     "audio_melpq",      # fit-mel-pq
     "audio_oww",        # fit-oww-kmeans

@@ -42,7 +42,7 @@ POSE_DIM = 3 * N_JOINTS
 UNIT_SCALE = {"cm": 1.0, "m": 100.0, "mm": 0.1}
 
 
-class PositionsError(Exception):
+class PositionsError(ValueError):
     pass
 
 

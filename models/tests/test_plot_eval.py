@@ -1,0 +1,137 @@
+"""The evaluation plots: loaders on tiny made-up inputs, and each plot writes a non-empty PNG."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("matplotlib")
+
+from qpgesture_models import plot_eval as pe  # noqa: E402
+from qpgesture_models import tensors as tz  # noqa: E402
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+PHASE_ONNX = Path(__file__).resolve().parents[1] / "default" / "phase_encoder.onnx"
+
+
+def assert_png(path: Path) -> None:
+    data = Path(path).read_bytes()
+    assert data[:8] == PNG_MAGIC
+    assert len(data) > 2000  # axes, bars and text, not an empty canvas
+
+
+def test_speed_hist_formats_and_plot(tmp_path):
+    nested = {"bin_width": 10.0, "joints": {
+        "RightHand": {"natural": [0.5, 0.3, 0.2], "generated": [0.2, 0.3, 0.5], "hellinger": 0.21},
+        "LeftHand": {"bin_width": 5.0, "natural": [1.0, 0.0], "generated": [0.5, 0.5]}}}
+    listed = {"joints": [{"joint": "Head", "bin_width": 2.0, "natural": [1.0], "generated": [1.0]}]}
+    flat = {"Neck": {"bin_width": 1.0, "natural": [0.1, 0.9], "generated": [0.9, 0.1]}, "total": 0.3}
+    paths = []
+    for i, d in enumerate((nested, listed, flat)):
+        paths.append(tmp_path / f"h{i}.json")
+        paths[-1].write_text(json.dumps(d))
+    h = pe.load_speed_hist(paths[0])
+    assert list(h) == ["RightHand", "LeftHand"]
+    assert h["RightHand"]["bin_width"] == 10.0 and h["LeftHand"]["bin_width"] == 5.0
+    assert h["RightHand"]["hellinger"] == 0.21
+    assert list(pe.load_speed_hist(paths[1])) == ["Head"]
+    assert list(pe.load_speed_hist(paths[2])) == ["Neck"]  # "total" (a number) is not a joint
+    out = pe.plot_speed_hist(h, tmp_path / "speed.png", title="tiny")
+    assert_png(out)
+    with pytest.raises(pe.PlotInputError, match="Spine"):
+        pe.plot_speed_hist(h, tmp_path / "x.png", joints=["Spine"])
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"joints": {"A": {"natural": [1.0], "generated": [1.0]}}}))
+    with pytest.raises(pe.PlotInputError, match="bin_width"):
+        pe.load_speed_hist(bad)
+
+
+def test_pca2_on_a_hand_made_plane():
+    # points on the x-y plane of 3-d space, spread 3x more along x: PC1 is x (90% of the
+    # variance: var 9 vs 1 -> 9/10), PC2 is y (10%), the z axis carries nothing
+    x = np.array([[3, 0, 0], [-3, 0, 0], [0, 1, 0], [0, -1, 0]], np.float64)
+    xy, ratio = pe.pca2(x)
+    np.testing.assert_allclose(ratio, [0.9, 0.1])
+    np.testing.assert_allclose(np.abs(xy[:, 0]), [3, 3, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(np.abs(xy[:, 1]), [0, 0, 1, 1], atol=1e-12)
+
+
+def test_phase_windows_skip_mirrors():
+    take_frames = np.array([0, 300, 600, 850])
+    takes = [{"name": "a"}, {"name": "a", "mirrored": True}, {"name": "b"}]
+    starts, idx, centre = pe.phase_windows(np.zeros((850, 135)), take_frames, takes, 240, 30)
+    # take a: starts 0, 30, 60 (60 + 240 = 300); take b (250 frames): start 600 only
+    assert starts.tolist() == [0, 30, 60, 600]
+    assert idx.tolist() == [0, 0, 0, 2]
+    assert centre.tolist() == [120, 150, 180, 120]
+
+
+@pytest.mark.skipif(not PHASE_ONNX.exists(), reason="models/default/phase_encoder.onnx is absent")
+def test_phase_pca_from_a_tiny_corpus_export(tmp_path):
+    pytest.importorskip("onnxruntime")
+    f = tz.fake(tmp_path / "c.safetensors", take_lengths=(300, 280), mirrored=True)
+    out = pe.phase_pca_from_tensors(f, tmp_path / "pca.png", PHASE_ONNX, stride=10)
+    assert_png(out)
+
+
+def test_words_readers(tmp_path):
+    (tmp_path / "w.json").write_text(json.dumps(
+        {"words": [{"text": "hello", "start": 0.5, "end": 0.9}, {"word": "sil", "start": 0.9, "end": 1.0}]}))
+    (tmp_path / "w.tsv").write_text("start\tend\tword\n0.5\t0.9\thello\textra\n1.0\t1.4\tworld\n")
+    (tmp_path / "long.TextGrid").write_text(
+        'File type = "ooTextFile"\nObject class = "TextGrid"\n\nxmin = 0\nxmax = 2\ntiers? <exists>\n'
+        'size = 2\nitem []:\n    item [1]:\n        class = "TextTier"\n        name = "beats"\n'
+        '        xmin = 0\n        xmax = 2\n        points: size = 1\n        points [1]:\n'
+        '            number = 0.7\n            mark = "b"\n    item [2]:\n'
+        '        class = "IntervalTier"\n        name = "words"\n        xmin = 0\n        xmax = 2\n'
+        '        intervals: size = 3\n        intervals [1]:\n            xmin = 0\n'
+        '            xmax = 0.5\n            text = ""\n        intervals [2]:\n            xmin = 0.5\n'
+        '            xmax = 0.9\n            text = "say ""hi"""\n        intervals [3]:\n'
+        '            xmin = 0.9\n            xmax = 2\n            text = "there"\n')
+    (tmp_path / "short.TextGrid").write_text(
+        'File type = "ooTextFile"\nObject class = "TextGrid"\n\n0\n2\n<exists>\n1\n"IntervalTier"\n'
+        '"words"\n0\n2\n2\n0\n1.25\n"one"\n1.25\n2\n"two"\n')
+    assert pe.read_words(tmp_path / "w.json") == [(0.5, 0.9, "hello")]
+    assert pe.read_words(tmp_path / "w.tsv") == [(0.5, 0.9, "hello"), (1.0, 1.4, "world")]
+    assert pe.read_words(tmp_path / "long.TextGrid") == [(0.5, 0.9, 'say "hi"'), (0.9, 2.0, "there")]
+    assert pe.read_words(tmp_path / "short.TextGrid") == [(0.0, 1.25, "one"), (1.25, 2.0, "two")]
+
+
+def tiny_codes() -> dict:
+    # two steps of 4 codes, 32 frames apart at 60 fps: each code 8 frames = 2/15 s
+    return {"fps": 60.0, "steps": [
+        {"index": 0, "first_frame": 0, "time": 4 / 60, "codes": [1, 2, 3, 4], "winner": "audio"},
+        {"index": 1, "first_frame": 32, "time": 36 / 60, "codes": [5, 6, 7, 8], "winner": "text",
+         "context": "hello world"}]}
+
+
+def test_code_blocks_follow_the_steps():
+    b = pe.code_blocks(tiny_codes())
+    assert [x["code"] for x in b] == [1, 2, 3, 4, 5, 6, 7, 8]
+    # code k of step 1 starts at (32 + 8k) / 60 s; the 6th code (k = 1) at 40 / 60
+    assert b[5]["start"] == pytest.approx(40 / 60) and b[5]["end"] == pytest.approx(48 / 60)
+    assert b[5]["winner"] == "text" and b[0]["winner"] == "audio"
+
+
+def test_codes_timeline_png(tmp_path):
+    out = pe.plot_codes(tiny_codes(), [(0.1, 0.4, "hello"), (0.5, 0.9, "world")],
+                        tmp_path / "codes.png", start=0.0, seconds=1.2)
+    assert_png(out)
+    with pytest.raises(pe.PlotInputError, match="no code"):
+        pe.plot_codes(tiny_codes(), [], tmp_path / "none.png", start=5.0, seconds=1.0)
+
+
+def test_cli_entries(tmp_path):
+    from qpgesture_models import cli
+
+    (tmp_path / "c.json").write_text(json.dumps(tiny_codes()))
+    (tmp_path / "w.json").write_text(json.dumps([{"word": "hello", "start": 0.1, "end": 0.4}]))
+    rc = cli.main(["plot-codes", "--codes", str(tmp_path / "c.json"), "--words", str(tmp_path / "w.json"),
+                   "--out", str(tmp_path / "cli.png"), "--seconds", "1.2"])
+    assert rc == 0
+    assert_png(tmp_path / "cli.png")
+    (tmp_path / "h.json").write_text(json.dumps({"joints": {"A": {"natural": [1.0], "generated": [1.0]}}}))
+    assert cli.main(["plot-speed-hist", "--hist", str(tmp_path / "h.json"), "--out", str(tmp_path / "h.png")]) == 2
