@@ -135,3 +135,79 @@ def test_cli_entries(tmp_path):
     assert_png(tmp_path / "cli.png")
     (tmp_path / "h.json").write_text(json.dumps({"joints": {"A": {"natural": [1.0], "generated": [1.0]}}}))
     assert cli.main(["plot-speed-hist", "--hist", str(tmp_path / "h.json"), "--out", str(tmp_path / "h.png")]) == 2
+
+
+# ---------------------------------------------------------------- scripts/ablation_report.py
+
+def _report_module():
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[2] / "scripts" / "ablation_report.py"
+    spec = importlib.util.spec_from_file_location("ablation_report", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def fake_eval(fgd: str, app: str) -> str:
+    """A made-up eval JSON as text, numbers written as the table must repeat them."""
+    return ('{"parameters": {"fgd": {"window": 64, "stride": 8}}, "metrics": {'
+            f'"fgd": {{"feature": {fgd}, "raw": 1234.5}}, '
+            '"hellinger": {"total": 0.125, "per_joint": {"Head": 0.1}, "bin_width": 5.0}, '
+            '"jerk": {"natural": 3.0e2, "generated": 412.75}, '
+            '"acceleration": {"natural": 10.0, "generated": 11.5}, '
+            '"beat_alignment": {"generated": 0.21}, "l1div": {"generated": 7}, '
+            '"join_smoothness": {"ratio": 1.05}, '
+            f'"audio_appropriateness": {{"value": {app}, "control": 0.3}}, '
+            '"text_appropriateness": {"value": 0.6}}}')
+
+
+def test_report_copies_the_numbers_exactly(tmp_path):
+    rep = _report_module()
+    out = tmp_path / "out"
+    (out / "synth" / "eval").mkdir(parents=True)
+    (out / "real" / "eval").mkdir(parents=True)
+    (out / "plots").mkdir()
+    (out / "synth" / "eval" / "full.json").write_text(fake_eval("2.50", "0.8125"))
+    (out / "synth" / "eval" / "mismatched.json").write_text(fake_eval("9.000001", "0.25"))
+    (out / "real" / "eval" / "full.json").write_text(fake_eval("17.1", "0.5"))
+    (out / "timings.tsv").write_text("synthetic corpus\t12.0\nsynthetic corpus\t11.0\n")
+    pe.plot_codes(tiny_codes(), [], out / "plots" / "codes_timeline.png", seconds=1.2)
+    doc = rep.report(out, tmp_path / "docs" / "EVALUATION.md", tmp_path / "docs" / "eval", "scripts/ablation.sh")
+    text = doc.read_text()
+    synth_part = text.split("## Synthetic speaker")[1].split("## Real speech")[0]
+    rows = {ln.split(" | ")[0].lstrip("| "): ln for ln in synth_part.splitlines() if ln.startswith("| ")}
+    # the literals of the JSON, not re-rounded floats: "2.50" stays "2.50", 3.0e2 stays "3.0e2"
+    assert "| 2.50 | 1234.5 | 0.125 | 412.75 | 11.5 | 0.21 | 7 | 1.05 | 0.8125 (0.3) | 0.6 |" in rows["full system"]
+    assert "| 9.000001 |" in rows["mismatched baseline"]
+    assert "| 3.0e2 | 10.0 |" in rows["natural (held out)"]
+    assert "not run" in rows["without audio"]
+    # the real-speech table has no appropriateness columns
+    real_part = text.split("## Real speech")[1].split("## Definitions")[0]
+    assert "appropriateness" not in real_part and "| 17.1 |" in real_part
+    assert "`metrics.fgd.feature`" in text and '"window": 64' in text
+    assert (tmp_path / "docs" / "eval" / "codes_timeline.png").exists()
+    assert "](eval/codes_timeline.png)" in text
+    assert "| synthetic corpus | 11.0 |" in text  # the last timing of a rerun stage
+
+
+def test_sentence_overlap_and_speed_hist_finder(tmp_path):
+    rep = _report_module()
+    train, test, plots = tmp_path / "train", tmp_path / "test", tmp_path / "plots"
+    for d in (train, test, plots):
+        d.mkdir()
+
+    def take(d, name, sentences):
+        words = [{"text": w, "sentence": i} for i, s in enumerate(sentences) for w in s.split()]
+        (d / f"{name}.bvh").write_text("")
+        (d / f"{name}.rules.json").write_text(json.dumps({"words": words}))
+
+    take(train, "a", ["Who can lift the green box?", "It rains."])
+    take(test, "b", ["who can lift the GREEN box", "Something new."])
+    o = rep.overlap(train, test)
+    # "who can lift the green box" matches case- and punctuation-blind; "something new" does not
+    assert o["test_sentences"] == 2 and o["test_sentences_also_in_training"] == 1
+    assert o["per_take"]["b"] == {"sentences": 2, "also_in_training": 1}
+    (plots / "beats.json").write_text(json.dumps({"onsets": [0.1]}))
+    (plots / "speed.json").write_text(json.dumps({"joints": {"A": {"bin_width": 1, "natural": [1], "generated": [1]}}}))
+    assert rep.find_speed_hist(plots).name == "speed.json"

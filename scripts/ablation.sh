@@ -1,0 +1,218 @@
+#!/usr/bin/env bash
+# The ablation study (the paper's Table 2) and docs/EVALUATION.md, in one command:
+#
+#   scripts/ablation.sh [OUT_DIR]          (default: out/ablation, ignored by git)
+#
+# Synthetic speaker: 28 one-minute takes of seed 1 (take i depends only on (seed, i), so takes
+# 0..23 are the default corpus; 24..27 are held out), a database of the 24 training takes built as
+# scripts/setup.sh builds the default one (default models, --mirror --audio-features), gestures
+# for each held-out take under six conditions, `qpgesture eval` per condition.
+# Real speech (when ../shared/data/beat is present): scripts/own_speaker.sh trains the models on
+# the BEAT take with its last 15 s held out; its database holds the whole take, so a second one
+# is built from the take cut before its last 15 s (scripts/cut_take.py), and the last 15 s are
+# the test input. Same six conditions, eval on those 15 s.
+# Then the plots (models/qpgesture_models/plot_eval.py) and scripts/ablation_report.py, which
+# writes docs/EVALUATION.md and docs/eval/*.png from the eval JSONs.
+#
+# Resumable: a step whose outputs exist is skipped (outputs are written under a temporary name
+# and moved into place); each stage's wall time goes to OUT_DIR/timings.tsv. Settings through the
+# environment: SEED (generate's seed, 0), THREADS (1), SKIP_REAL=1 (synthetic only),
+# SKIP_DEFAULT_CHECK=1 (do not regenerate the 24-minute default corpus to compare hashes).
+set -euo pipefail
+{
+repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd -P)"
+out="$(realpath -m "${1:-$repo/out/ablation}")"
+bin="$repo/target/release/qpgesture"
+py="$repo/models/.venv/bin/python"
+export PYTHONPATH="$repo/models${PYTHONPATH:+:$PYTHONPATH}"
+seed="${SEED:-0}"
+threads="${THREADS:-1}"
+beat="$repo/../shared/data/beat"
+conditions=(full no_audio no_text no_phase cosine mismatched)
+declare -A cond_flags=([full]="" [no_audio]="--no-audio" [no_text]="--no-text" [no_phase]="--no-phase"
+                       [cosine]="--audio-metric cosine" [mismatched]="--mismatched")
+n_train=24
+n_test=4
+
+die() { printf '\nablation: %s\n' "$*" >&2; exit 1; }
+banner() { printf '\n==> %s\n' "$*"; }
+case "$out/" in "$repo"/*)
+  git -C "$repo" check-ignore -q "$out" \
+    || die "OUT_DIR $out is inside the repository and not ignored by git (it holds motion and audio of licensed takes): use out/... or a folder outside"
+esac
+[ -x "$py" ] || die "models/.venv is missing: run scripts/setup.sh first"
+(cd "$repo" && cargo build --release --quiet)
+mkdir -p "$out"
+timings="$out/timings.tsv"
+
+# stage NAME DONE_FILE FUNCTION: run FUNCTION unless DONE_FILE exists; time it.
+stage() {
+  local name="$1" done_file="$2" fn="$3" t0 t1
+  if [ -e "$done_file" ]; then echo "[$name] done already ($done_file)"; return 0; fi
+  banner "$name"
+  t0="$(date +%s.%N)"
+  "$fn"
+  t1="$(date +%s.%N)"
+  printf '%s\t%s\n' "$name" "$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.1f", b - a}')" >>"$timings"
+}
+
+# generate_all DB MODELS TEST_DIR GEN_DIR TAKES...: every condition for every take (resumable).
+generate_all() {
+  local db="$1" models="$2" test_dir="$3" gen="$4"; shift 4
+  local c t words
+  for c in "${conditions[@]}"; do
+    mkdir -p "$gen/$c"
+    for t in "$@"; do
+      [ -f "$gen/$c/$t.bvh" ] && [ -f "$gen/$c/$t.codes.json" ] && continue
+      words="$test_dir/$t.json"
+      # shellcheck disable=SC2086  # the flags are words
+      "$bin" generate --audio "$test_dir/$t.wav" --words "$words" --db "$db" --models "$models" \
+        --seed "$seed" --threads "$threads" ${cond_flags[$c]} \
+        --out "$gen/$c/$t.tmp.bvh" --codes "$gen/$c/$t.tmp.codes.json"
+      mv "$gen/$c/$t.tmp.codes.json" "$gen/$c/$t.codes.json"
+      mv "$gen/$c/$t.tmp.bvh" "$gen/$c/$t.bvh"
+    done
+  done
+}
+
+# eval_all DB TRAIN_DIR TEST_DIR GEN_DIR EVAL_DIR WITH_RULES TAKES...
+eval_all() {
+  local db="$1" train="$2" test_dir="$3" gen="$4" ev="$5" rules="$6"; shift 6
+  local c t nat=() gen_bvh=() wav=() rl=() codes=()
+  "$bin" eval --help >/dev/null 2>&1 \
+    || die "this build has no 'qpgesture eval' yet: everything up to the generated BVHs is in $out; rerun when it lands"
+  mkdir -p "$ev"
+  for t in "$@"; do nat+=("$test_dir/$t.bvh"); wav+=("$test_dir/$t.wav"); rl+=("$test_dir/$t.rules.json"); done
+  for c in "${conditions[@]}"; do
+    [ -f "$ev/$c.json" ] && continue
+    gen_bvh=() codes=()
+    for t in "$@"; do gen_bvh+=("$gen/$c/$t.bvh"); codes+=("$gen/$c/$t.codes.json"); done
+    local extra=()
+    [ "$rules" = 1 ] && extra+=(--rules "${rl[@]}")
+    rm -rf "$ev/$c.plots.tmp"
+    "$bin" eval --natural "${nat[@]}" --generated "${gen_bvh[@]}" --audio "${wav[@]}" "${extra[@]}" \
+      --codes "${codes[@]}" --db "$db" --corpus "$train" \
+      --json "$ev/$c.tmp.json" --plots "$ev/$c.plots.tmp"
+    rm -rf "$ev/$c.plots" && mv "$ev/$c.plots.tmp" "$ev/$c.plots"
+    mv "$ev/$c.tmp.json" "$ev/$c.json"
+  done
+}
+
+# ---- synthetic speaker ---------------------------------------------------------------------
+syn="$out/synth"
+corpus_all="$syn/corpus"     # synth-corpus output; the held-out takes are moved out of it
+train_dir="$corpus_all"
+test_dir="$syn/test"
+test_takes=()
+for i in $(seq "$n_train" $((n_train + n_test - 1))); do test_takes+=("$(printf 'synth_s1_%03d' "$i")"); done
+
+do_synth() {
+  rm -rf "$syn/corpus.tmp" "$test_dir"
+  "$bin" synth-corpus --out "$syn/corpus.tmp" --seed 1 --minutes 28 --takes 28
+  mkdir -p "$test_dir"
+  for t in "${test_takes[@]}"; do mv "$syn/corpus.tmp/$t".* "$test_dir/"; done
+  mv "$syn/corpus.tmp" "$corpus_all"
+}
+stage "synthetic corpus (28 takes, 24 train + 4 held out)" "$corpus_all" do_synth
+
+do_default_check() {
+  # takes 0..23 of the 28-take corpus against the 24-minute default corpus, file by file
+  rm -rf "$syn/default.tmp"
+  "$bin" synth-corpus --out "$syn/default.tmp" --seed 1 --minutes 24
+  "$py" - "$syn/default.tmp/corpus.json" "$corpus_all/corpus.json" >"$syn/default_check.json.tmp" <<'EOF'
+import json, sys
+a, b = (json.load(open(p)) for p in sys.argv[1:3])
+fa = {f["file"]: f["sha256"] for t in a["takes"] for f in t["files"]}
+fb = {f["file"]: f["sha256"] for t in b["takes"] for f in t["files"]}
+same = sorted(k for k in fa if fb.get(k) == fa[k])
+diff = sorted(k for k in fa if fb.get(k) != fa[k])
+print(json.dumps({"default_files": len(fa), "identical": len(same), "different": diff}, indent=1))
+EOF
+  rm -rf "$syn/default.tmp"
+  mv "$syn/default_check.json.tmp" "$syn/default_check.json"
+  cat "$syn/default_check.json"
+}
+[ "${SKIP_DEFAULT_CHECK:-0}" = 1 ] || stage "check: takes 0..23 are the default corpus" "$syn/default_check.json" do_default_check
+
+do_overlap() {
+  "$py" "$repo/scripts/ablation_report.py" overlap --train "$train_dir" --test "$test_dir" \
+    --out "$syn/sentence_overlap.json.tmp"
+  mv "$syn/sentence_overlap.json.tmp" "$syn/sentence_overlap.json"
+}
+stage "held-out sentences that also occur in the training takes" "$syn/sentence_overlap.json" do_overlap
+
+do_synth_db() {
+  "$bin" build-db --corpus "$train_dir" --mirror --audio-features --out "$syn/db.tmp.qpgdb"
+  mv "$syn/db.tmp.qpgdb" "$syn/db.qpgdb"
+}
+stage "synthetic database (24 takes, --mirror --audio-features, default models)" "$syn/db.qpgdb" do_synth_db
+
+do_synth_gen() { generate_all "$syn/db.qpgdb" "$repo/models/default" "$test_dir" "$syn/generated" "${test_takes[@]}"; touch "$syn/generated/.done"; }
+stage "synthetic: generate, 6 conditions x ${#test_takes[@]} held-out takes" "$syn/generated/.done" do_synth_gen
+
+do_synth_tensors() {
+  "$bin" corpus export "$train_dir" --out "$syn/train.tmp.safetensors"
+  mv "$syn/train.tmp.safetensors" "$syn/train.safetensors"
+}
+stage "synthetic: training tensors (for the phase manifold plot)" "$syn/train.safetensors" do_synth_tensors
+
+do_synth_eval() { eval_all "$syn/db.qpgdb" "$train_dir" "$test_dir" "$syn/generated" "$syn/eval" 1 "${test_takes[@]}"; touch "$syn/eval/.done"; }
+stage "synthetic: eval" "$syn/eval/.done" do_synth_eval
+
+# ---- real speech ----------------------------------------------------------------------------
+real="$out/real"
+if [ "${SKIP_REAL:-0}" != 1 ] && [ -d "$beat" ]; then
+  beat="$(cd "$beat" && pwd)"
+  take="$(basename "$(ls "$beat"/*.bvh | head -1)" .bvh)"
+  real_test=("${take}_tail")
+  do_own() { "$repo/scripts/own_speaker.sh" "$beat" "$out/beat" --no-generate --threads "$threads"; }
+  stage "real: own_speaker.sh (models trained without the last 15 s)" "$out/beat/models/phase_encoder.json" do_own
+  do_cut() {
+    rm -rf "$real/train.tmp" "$real/test.tmp"
+    "$py" "$repo/scripts/cut_take.py" --take "$beat/$take" --tail-seconds 15 \
+      --head-dir "$real/train.tmp" --tail-dir "$real/test.tmp" | tee "$real/cut.json.tmp"
+    rm -rf "$real/train" "$real/test"
+    mv "$real/train.tmp" "$real/train" && mv "$real/test.tmp" "$real/test" && mv "$real/cut.json.tmp" "$real/cut.json"
+  }
+  mkdir -p "$real"
+  stage "real: cut the take before its last 15 s" "$real/cut.json" do_cut
+  do_real_db() {
+    "$bin" build-db --corpus "$real/train" --models "$out/beat/models" --mirror --audio-features \
+      --out "$real/db.tmp.qpgdb"
+    mv "$real/db.tmp.qpgdb" "$real/db.qpgdb"
+  }
+  stage "real: database without the last 15 s" "$real/db.qpgdb" do_real_db
+  do_real_gen() { generate_all "$real/db.qpgdb" "$out/beat/models" "$real/test" "$real/generated" "${real_test[@]}"; touch "$real/generated/.done"; }
+  stage "real: generate, 6 conditions, the held-out 15 s" "$real/generated/.done" do_real_gen
+  do_real_eval() { eval_all "$real/db.qpgdb" "$real/train" "$real/test" "$real/generated" "$real/eval" 0 "${real_test[@]}"; touch "$real/eval/.done"; }
+  stage "real: eval" "$real/eval/.done" do_real_eval
+else
+  echo "note: real speech skipped (SKIP_REAL=1 or $beat absent)"
+fi
+
+# ---- plots and the report -------------------------------------------------------------------
+plots="$out/plots"
+mkdir -p "$plots"
+models() { (cd "$repo/models" && "$py" -m qpgesture_models.cli "$@"); }
+do_plots() {
+  local hist
+  hist="$("$py" "$repo/scripts/ablation_report.py" find-speed-hist "$syn/eval/full.plots")"
+  models plot-speed-hist --hist "$hist" --out "$plots/speed_hist_full.png" \
+    --title "joint speed, natural vs generated (full system, synthetic speaker, held-out takes)"
+  hist="$("$py" "$repo/scripts/ablation_report.py" find-speed-hist "$syn/eval/mismatched.plots")"
+  models plot-speed-hist --hist "$hist" --out "$plots/speed_hist_mismatched.png" \
+    --title "joint speed, natural vs generated (mismatched baseline, synthetic speaker)"
+  models plot-phase-pca --tensors "$syn/train.safetensors" --out "$plots/phase_pca.png" \
+    --model "$repo/models/default/phase_encoder.onnx"
+  models plot-codes --codes "$syn/generated/full/${test_takes[0]}.codes.json" \
+    --words "$test_dir/${test_takes[0]}.json" --out "$plots/codes_timeline.png" --seconds 12 \
+    --title "held-out take ${test_takes[0]}, full system: codes per step, winning modality, words"
+  touch "$plots/.done"
+}
+stage "plots (synthetic speaker only: nothing of the licensed take goes into docs/)" "$plots/.done" do_plots
+
+banner "docs/EVALUATION.md"
+"$py" "$repo/scripts/ablation_report.py" report --out-dir "$out" --doc "$repo/docs/EVALUATION.md" \
+  --png-dir "$repo/docs/eval" --command "scripts/ablation.sh${1:+ $1}"
+exit 0
+}

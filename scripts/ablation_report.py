@@ -1,0 +1,395 @@
+#!/usr/bin/env python3
+"""Helpers of scripts/ablation.sh, and the writer of docs/EVALUATION.md.
+
+    ablation_report.py overlap --train DIR --test DIR --out F.json
+        held-out sentences (from NAME.rules.json, else NAME.json words) that also occur, word for
+        word (case and punctuation ignored), in the training takes
+    ablation_report.py find-speed-hist COND.plots
+        prints the path of the speed-histogram JSON among `qpgesture eval --plots` files
+    ablation_report.py report --out-dir OUT --doc docs/EVALUATION.md --png-dir docs/eval
+        the table, definitions, plots, commands, machine and date from OUT's eval JSONs
+
+Numbers in the table are the eval JSONs' own number literals (read with `parse_float=str`), never
+re-rounded. Field names: `METRICS` lists, per column, the paths tried in order (first found
+wins), at the JSON's top level and under `metrics`; a found object gives its `value`, `total`,
+`generated` or `mean`, in that order. The report says which path each number came from.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import shutil
+import subprocess
+import sys
+from datetime import datetime, timezone
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "models"))
+
+CONDITIONS = [("full", "full system"), ("no_audio", "without audio"), ("no_text", "without text"),
+              ("no_phase", "without phase"), ("cosine", "audio by cosine (continuous features)"),
+              ("mismatched", "mismatched baseline")]
+
+# column key -> (header, candidate paths, default definition)
+METRICS = [
+    ("fgd", "FGD (feature)", ["fgd.feature", "fgd_feature", "fgd.value", "fgd"],
+     "Fréchet distance between Gaussians fitted to the motion encoder's 32-number latents of "
+     "natural and generated 64-frame windows (30 fps, stride 8; encoder after Yoon et al. 2020, "
+     "models/default/motion_encoder.onnx)."),
+    ("fgd_raw", "FGD raw", ["fgd.raw", "fgd_raw", "fgd_raw_positions"],
+     "The same Fréchet distance on the raw windows of joint positions (no encoder)."),
+    ("hellinger", "Hellinger speed", ["hellinger.total", "hellinger_speed.total", "hellinger.value",
+                                      "hellinger_speed", "hellinger"],
+     "Hellinger distance between the joint-speed histograms of natural and generated motion "
+     "(GENEA numerical evaluations: speed = frame difference × fps, per-joint norm, fixed bin "
+     "width), over all 15 joints."),
+    ("jerk", "jerk", ["jerk.generated", "jerk"],
+     "Average jerk (third derivative of joint position, norm, mean over joints and frames) of the "
+     "generated motion."),
+    ("acceleration", "acceleration", ["acceleration.generated", "acceleration", "acc.generated", "acc"],
+     "Average acceleration (second derivative, norm, mean) of the generated motion."),
+    ("beat_alignment", "beat alignment", ["beat_alignment.generated", "beat_alignment.value",
+                                          "beat_alignment", "beat_align"],
+     "Beat alignment between audio onsets and local minima of motion speed (BEAT's and "
+     "Bailando's definitions)."),
+    ("l1div", "L1div", ["l1div.generated", "l1div.value", "l1div", "diversity.l1div", "diversity"],
+     "Diversity: BEAT's L1div, the mean L1 distance of frames to the mean frame."),
+    ("join_smoothness", "join smoothness", ["join_smoothness.ratio", "join_smoothness.value",
+                                            "join_smoothness", "smoothness.join_ratio"],
+     "Acceleration at step joins over acceleration within steps (1 = joins as smooth as the rest)."),
+    ("audio_app", "audio appropriateness (control)", ["audio_appropriateness.value",
+                                                     "audio_appropriateness.share",
+                                                     "audio_appropriateness.generated",
+                                                     "audio_appropriateness"],
+     "Synthetic speaker: the share of rule beats with a generated speed peak within ±150 ms; in "
+     "brackets the same share against a time-shuffled control."),
+    ("text_app", "text appropriateness", ["text_appropriateness.value", "text_appropriateness.share",
+                                          "text_appropriateness.generated", "text_appropriateness"],
+     "Synthetic speaker: the share of keyword events whose step played a database segment of the "
+     "same keyword."),
+]
+CONTROL_PATHS = ["audio_appropriateness.control", "audio_appropriateness.shuffled",
+                 "audio_appropriateness.control_share", "audio_appropriateness_control"]
+NATURAL_PATHS = {"jerk": ["jerk.natural"], "acceleration": ["acceleration.natural", "acc.natural"],
+                 "beat_alignment": ["beat_alignment.natural"], "l1div": ["l1div.natural", "diversity.natural"]}
+VALUE_KEYS = ("value", "total", "generated", "mean")
+
+
+# ---------------------------------------------------------------- eval JSON lookup
+
+def load_eval(path: Path) -> dict:
+    return json.loads(path.read_text(), parse_float=str)
+
+
+def _get(d, dotted: str):
+    cur = d
+    for part in dotted.split("."):
+        if not isinstance(cur, dict) or part not in cur:
+            return None
+        cur = cur[part]
+    return cur
+
+
+def lookup(ev: dict, paths: list[str]):
+    """(literal, path) of the first path that holds a number (directly or in a VALUE_KEYS field)."""
+    for root_name, root in (("", ev), ("metrics.", ev.get("metrics", {}))):
+        for p in paths:
+            v = _get(root, p)
+            if isinstance(v, dict):
+                for k in VALUE_KEYS:
+                    if _is_number(v.get(k)):
+                        return _literal(v[k]), f"{root_name}{p}.{k}"
+                continue
+            if _is_number(v):
+                return _literal(v), f"{root_name}{p}"
+    return None, None
+
+
+def _is_number(v) -> bool:
+    if isinstance(v, bool) or v is None:
+        return False
+    if isinstance(v, int):
+        return True
+    if isinstance(v, str):
+        return re.fullmatch(r"-?\d+(\.\d*)?([eE][-+]?\d+)?", v) is not None
+    return isinstance(v, float)
+
+
+def _literal(v) -> str:
+    return v if isinstance(v, str) else str(v)
+
+
+def metric_params(ev: dict, key: str, paths: list[str]) -> dict:
+    """Parameter fields the eval JSON gives a metric: `parameters`/`params`/`definition` inside
+    the metric's object, or `parameters[key]` / `definitions[key]` at the top level."""
+    found = {}
+    for root in (ev, ev.get("metrics", {})):
+        for p in paths:
+            v = _get(root, p.split(".")[0])
+            if isinstance(v, dict):
+                for k in ("definition", "parameters", "params", "bin_width", "window", "stride"):
+                    if k in v:
+                        found[k] = v[k]
+    for top in ("parameters", "params", "definitions"):
+        t = ev.get(top)
+        if isinstance(t, dict):
+            for p in paths:
+                name = p.split(".")[0]
+                if name in t:
+                    found[f"{top}.{name}"] = t[name]
+    return found
+
+
+# ---------------------------------------------------------------- overlap
+
+def _norm(s: str) -> str:
+    return " ".join(re.sub(r"[^\w' ]+", " ", s.lower()).split())
+
+
+def take_sentences(d: Path, name: str) -> list[str]:
+    rules = d / f"{name}.rules.json"
+    if rules.exists():
+        words = json.loads(rules.read_text())["words"]
+        by = {}
+        for w in words:
+            by.setdefault(w.get("sentence", 0), []).append(w["text"])
+        return [_norm(" ".join(v)) for _, v in sorted(by.items())]
+    from qpgesture_models.plot_eval import read_words
+
+    text = " ".join(w for _, _, w in read_words(next(d.glob(f"{name}.json"))))
+    return [_norm(s) for s in re.split(r"[.?!]+", text) if _norm(s)]
+
+
+def overlap(train: Path, test: Path) -> dict:
+    names = lambda d: sorted(p.stem for p in d.glob("*.bvh"))  # noqa: E731
+    train_set = {s for n in names(train) for s in take_sentences(train, n)}
+    per_take, total, shared, examples = {}, 0, 0, []
+    for n in names(test):
+        ss = take_sentences(test, n)
+        k = sum(1 for s in ss if s in train_set)
+        per_take[n] = {"sentences": len(ss), "also_in_training": k}
+        total += len(ss)
+        shared += k
+        examples += [s for s in ss if s in train_set][:2]
+    return {"train_takes": len(names(train)), "train_distinct_sentences": len(train_set),
+            "test_sentences": total, "test_sentences_also_in_training": shared,
+            "per_take": per_take, "examples": examples[:6]}
+
+
+def find_speed_hist(plots_dir: Path) -> Path:
+    from qpgesture_models.plot_eval import PlotInputError, load_speed_hist
+
+    cands = sorted(plots_dir.glob("*.json"), key=lambda p: (0 if "speed" in p.name else 1, p.name))
+    for p in cands:
+        try:
+            load_speed_hist(p)
+            return p
+        except (PlotInputError, ValueError, KeyError, TypeError):
+            continue
+    raise SystemExit(f"{plots_dir}: no speed-histogram JSON (per joint bin_width, natural, generated)")
+
+
+# ---------------------------------------------------------------- report
+
+def machine() -> str:
+    cpu = platform.processor() or ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    mem = ""
+    try:
+        kb = int(next(l for l in Path("/proc/meminfo").read_text().splitlines()
+                      if l.startswith("MemTotal")).split()[1])
+        mem = f", {kb / 1048576:.0f} GiB memory"
+    except (OSError, StopIteration, ValueError):
+        pass
+    return f"{cpu}, {os.cpu_count()} logical CPUs{mem}, {platform.system()} {platform.release()}"
+
+
+def git_commit(repo: Path) -> str:
+    try:
+        h = subprocess.run(["git", "-C", str(repo), "rev-parse", "--short=12", "HEAD"], check=True,
+                           capture_output=True, text=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True).stdout.strip()
+        return h + (" (with uncommitted changes)" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def table(evals: dict[str, dict], rules: bool) -> tuple[list[str], dict[str, set]]:
+    cols = [m for m in METRICS if rules or m[0] not in ("audio_app", "text_app")]
+    used: dict[str, set] = {m[0]: set() for m in cols}
+    lines = ["| condition | " + " | ".join(m[1] for m in cols) + " |",
+             "|---|" + "---:|" * len(cols)]
+    first = next(iter(evals.values()), None)
+    if first is not None:  # the natural motion's own values, where the eval JSON gives them
+        row = []
+        for key, _, _, _ in cols:
+            v, p = lookup(first, NATURAL_PATHS.get(key, []))
+            row.append(v if v is not None else "")
+            if p:
+                used[key].add(p)
+        if any(row):
+            lines.append("| natural (held out) | " + " | ".join(row) + " |")
+    for cond, label in CONDITIONS:
+        ev = evals.get(cond)
+        if ev is None:
+            lines.append(f"| {label} | " + " | ".join("not run" for _ in cols) + " |")
+            continue
+        row = []
+        for key, _, paths, _ in cols:
+            v, p = lookup(ev, paths)
+            if p:
+                used[key].add(p)
+            cell = v if v is not None else "n/a"
+            if key == "audio_app" and v is not None:
+                c, cp = lookup(ev, CONTROL_PATHS)
+                if c is not None:
+                    cell = f"{v} ({c})"
+                    used[key].add(cp)
+            row.append(cell)
+        lines.append(f"| {label} | " + " | ".join(row) + " |")
+    return lines, used
+
+
+def read_evals(d: Path) -> dict[str, dict]:
+    return {c: load_eval(d / f"{c}.json") for c, _ in CONDITIONS if (d / f"{c}.json").exists()}
+
+
+def report(out_dir: Path, doc: Path, png_dir: Path, command: str) -> Path:
+    repo = Path(__file__).resolve().parents[1]
+    syn = read_evals(out_dir / "synth" / "eval")
+    real = read_evals(out_dir / "real" / "eval")
+    if not syn and not real:
+        raise SystemExit(f"{out_dir}: no eval JSON under synth/eval or real/eval")
+    png_dir.mkdir(parents=True, exist_ok=True)
+    pngs = []
+    for p in sorted((out_dir / "plots").glob("*.png")):
+        shutil.copyfile(p, png_dir / p.name)
+        pngs.append(p.name)
+    rel = os.path.relpath(png_dir, doc.parent)
+    L = ["# Evaluation: the ablation study", "",
+         f"Made by `{command}` (scripts/ablation.sh, then scripts/ablation_report.py); every number "
+         "below is copied from the eval JSONs that `qpgesture eval` wrote under the output folder. "
+         "Rerun the command to rebuild this page.", "",
+         f"- date: {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}",
+         f"- commit: {git_commit(repo)}",
+         f"- machine: {machine()}", ""]
+    used_all: dict[str, set] = {}
+    for title, evals, rules, blurb in (
+            ("Synthetic speaker (held-out takes)", syn, True, _synth_blurb(out_dir)),
+            ("Real speech (BEAT take, held-out last 15 s)", real, False, _real_blurb(out_dir))):
+        L += [f"## {title}", "", blurb, ""]
+        if not evals:
+            L += ["Not run (see the command's output).", ""]
+            continue
+        lines, used = table(evals, rules)
+        L += lines + [""]
+        for k, v in used.items():
+            used_all.setdefault(k, set()).update(v)
+    L += ["## Definitions", ""]
+    any_ev = next(iter(syn.values()), None) or next(iter(real.values()), None)
+    for key, header, paths, text in METRICS:
+        params = metric_params(any_ev, key, paths) if any_ev else {}
+        src = ", ".join(f"`{p}`" for p in sorted(used_all.get(key, ()))) or "not in the eval JSON"
+        L.append(f"- **{header}**: {text} (field: {src})")
+        for k, v in params.items():
+            L.append(f"  - {k}: `{json.dumps(v)}`")
+    L += ["", "Conditions (flags of `qpgesture generate`): full (none), without audio (`--no-audio`), "
+          "without text (`--no-text`), without phase (`--no-phase`), audio by cosine "
+          "(`--audio-metric cosine`, on the database's continuous log-mel features), mismatched "
+          "(`--mismatched`: every step a random database segment).", ""]
+    if pngs:
+        L += ["## Plots (synthetic speaker)", ""]
+        captions = {"speed_hist_full.png": "Joint speed histograms, natural against generated (full system).",
+                    "speed_hist_mismatched.png": "The same for the mismatched baseline.",
+                    "phase_pca.png": "The phase manifold's first two principal components over the "
+                                     "training takes, coloured by time and by frequency.",
+                    "codes_timeline.png": "Codes per step under the words of a held-out take, with "
+                                          "the winning modality."}
+        for p in pngs:
+            L += [captions.get(p, p), "", f"![{p}]({rel}/{p})", ""]
+        L += ["Only the synthetic speaker is plotted: plots of the licensed take (its words, its "
+              "motion's statistics) stay in the output folder.", ""]
+    L += ["## Stage timings", "", "| stage | seconds |", "|---|---:|"]
+    tt = out_dir / "timings.tsv"
+    last = {}
+    if tt.exists():
+        for line in tt.read_text().splitlines():
+            if "\t" in line:
+                k, v = line.split("\t", 1)
+                last[k] = v
+    L += [f"| {k} | {v} |" for k, v in last.items()] + [""]
+    doc.parent.mkdir(parents=True, exist_ok=True)
+    doc.write_text("\n".join(L))
+    return doc
+
+
+def _synth_blurb(out_dir: Path) -> str:
+    s = ("The synthetic speaker, seed 1: 28 one-minute takes; takes 0..23 (the default corpus) "
+         "make the database (default models, `--mirror --audio-features`), takes 24..27 are the "
+         "test input (their WAV and words) and the natural motion.")
+    ov = out_dir / "synth" / "sentence_overlap.json"
+    if ov.exists():
+        o = json.loads(ov.read_text())
+        s += (f" Of the {o['test_sentences']} held-out sentences, "
+              f"{o['test_sentences_also_in_training']} also occur word for word in the training "
+              f"takes ({o['train_distinct_sentences']} distinct training sentences).")
+    dc = out_dir / "synth" / "default_check.json"
+    if dc.exists():
+        d = json.loads(dc.read_text())
+        s += (f" Check: {d['identical']} of the default corpus's {d['default_files']} files are "
+              f"byte-identical in the 28-take corpus" + (f"; differing: {d['different']}." if d["different"] else "."))
+    return s
+
+
+def _real_blurb(out_dir: Path) -> str:
+    s = ("`scripts/own_speaker.sh ../shared/data/beat` trains the VQ-VAE and the phase autoencoder "
+         "with the take's last 15 s held out; its database holds the whole take, so the test uses a "
+         "second database built (same models, `--mirror --audio-features`) from the take cut before "
+         "its last 15 s, and generates for those 15 s.")
+    cj = out_dir / "real" / "cut.json"
+    if cj.exists():
+        c = json.loads(cj.read_text())
+        s += f" Cut at {c['cut_seconds']} s: {c['head_frames']} frames in the database, {c['tail_frames']} held out."
+    return s
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    p = sub.add_parser("overlap")
+    p.add_argument("--train", required=True)
+    p.add_argument("--test", required=True)
+    p.add_argument("--out", required=True)
+    p = sub.add_parser("find-speed-hist")
+    p.add_argument("plots_dir")
+    p = sub.add_parser("report")
+    p.add_argument("--out-dir", required=True)
+    p.add_argument("--doc", required=True)
+    p.add_argument("--png-dir", required=True)
+    p.add_argument("--command", default="scripts/ablation.sh")
+    a = ap.parse_args(argv)
+    if a.cmd == "overlap":
+        o = overlap(Path(a.train), Path(a.test))
+        Path(a.out).write_text(json.dumps(o, indent=1) + "\n")
+        print(f"{o['test_sentences_also_in_training']} of {o['test_sentences']} held-out sentences "
+              f"also occur in the training takes")
+    elif a.cmd == "find-speed-hist":
+        print(find_speed_hist(Path(a.plots_dir)))
+    else:
+        print(report(Path(a.out_dir), Path(a.doc), Path(a.png_dir), a.command))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
