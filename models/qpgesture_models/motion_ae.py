@@ -1,14 +1,19 @@
 """The motion autoencoder behind FGD's feature space (after Yoon et al. 2020, "Speech gesture
-generation from the trimodal context of text, audio and speaker identity", their FGD feature
-extractor `EmbeddingNet` = `PoseEncoderConv` + `PoseDecoderConv`).
+generation from the trimodal context of text, audio and speaker identity": the encoder of their
+FGD feature extractor `EmbeddingNet`, `PoseEncoderConv`).
 
 Input: windows of 64 frames at 30 fps of the 15 canonical joints' positions (cm, relative to the
 root, heading removed), joint-major x, y, z: `[B, 64, 45]`. The encoder is Yoon's: three
 conv-BN-LeakyReLU blocks (kernel 3, 3, then 4 with stride 2) and a bare kernel-3 conv to 32
 channels (64 -> 62 -> 60 -> 29 -> 27 frames, 27 x 32 = 864 numbers), then
-864 -> 256 -> 128 -> 32 fully connected with BN and LeakyReLU between. The decoder mirrors it:
-32 -> 64 -> 4 x 64, two transposed convs and two convs back to `[B, 64, 45]`. Trained as a plain
+864 -> 256 -> 128 -> 32 fully connected with BN and LeakyReLU between. Trained as a plain
 (non-variational) autoencoder, L1 on normalised positions, as Yoon's FGD extractor.
+
+The decoder (training only; FGD uses the encoder) is fully connected, 32 -> 256 -> 64 x 45,
+not Yoon's convolutional one (32 -> 64 -> 4 x 64 seed map, two transposed convs and two convs):
+on the synthetic speaker that decoder left the right forearm and hand at the error of predicting
+the mean pose (6.3 and 10.0 cm held out, against 6.2 and 10.0 cm), even when overfitting one
+batch, while the same encoder with this decoder fits the arms.
 
 The per-dimension mean and std of the training windows live in the model as buffers, so the
 exported encoder (`MotionEncoderExport`) takes raw centimetres.
@@ -52,6 +57,7 @@ class MotionAEConfig:
     fps: int = FPS
     stride: int = STRIDE
     latent_dim: int = LATENT_DIM
+    decoder_hidden: int = 256
     epochs: int = 60
     batch: int = 128
     lr: float = 1e-3
@@ -258,26 +264,23 @@ def _build():
             return self.out(self.net(x.transpose(1, 2)).flatten(1))
 
     class MotionDecoder(nn.Module):
-        def __init__(self, dim: int, window: int, latent: int):
+        """Fully connected (module doc: why not Yoon's convolutional decoder)."""
+
+        def __init__(self, dim: int, window: int, latent: int, hidden: int):
             super().__init__()
-            self.window = window
-            self.pre = nn.Sequential(nn.Linear(latent, 64), nn.BatchNorm1d(64), nn.LeakyReLU(0.2, True),
-                                     nn.Linear(64, 4 * window))
-            self.net = nn.Sequential(
-                nn.ConvTranspose1d(4, 32, 3), nn.BatchNorm1d(32), nn.LeakyReLU(0.2, True),
-                nn.ConvTranspose1d(32, 32, 3), nn.BatchNorm1d(32), nn.LeakyReLU(0.2, True),
-                nn.Conv1d(32, 32, 3), nn.Conv1d(32, dim, 3))
+            self.window, self.dim = window, dim
+            self.net = nn.Sequential(nn.Linear(latent, hidden), nn.LeakyReLU(0.2, True),
+                                     nn.Linear(hidden, window * dim))
 
         def forward(self, z):
-            y = self.pre(z).view(z.shape[0], 4, self.window)
-            return self.net(y).transpose(1, 2)   # [B, T, D]
+            return self.net(z).view(z.shape[0], self.window, self.dim)   # [B, T, D]
 
     class MotionAutoencoder(nn.Module):
         def __init__(self, cfg: MotionAEConfig, mean=None, std=None):
             super().__init__()
             self.config = cfg
             self.encoder = MotionEncoder(POSE_DIM, cfg.window, cfg.latent_dim)
-            self.decoder = MotionDecoder(POSE_DIM, cfg.window, cfg.latent_dim)
+            self.decoder = MotionDecoder(POSE_DIM, cfg.window, cfg.latent_dim, cfg.decoder_hidden)
             m = torch.zeros(POSE_DIM) if mean is None else torch.as_tensor(mean, dtype=torch.float32)
             s = torch.ones(POSE_DIM) if std is None else torch.as_tensor(std, dtype=torch.float32)
             self.register_buffer("in_mean", m.clone())
