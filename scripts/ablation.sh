@@ -44,6 +44,8 @@ esac
 (cd "$repo" && cargo build --release --quiet)
 mkdir -p "$out"
 timings="$out/timings.tsv"
+have_eval=1
+"$bin" eval --help >/dev/null 2>&1 || { have_eval=0; echo "note: this build has no 'qpgesture eval' yet: the eval stages, the speed plots and the report are skipped"; }
 
 # stage NAME DONE_FILE FUNCTION: run FUNCTION unless DONE_FILE exists; time it.
 stage() {
@@ -79,8 +81,6 @@ generate_all() {
 eval_all() {
   local db="$1" train="$2" test_dir="$3" gen="$4" ev="$5" rules="$6"; shift 6
   local c t nat=() gen_bvh=() wav=() rl=() codes=()
-  "$bin" eval --help >/dev/null 2>&1 \
-    || die "this build has no 'qpgesture eval' yet: everything up to the generated BVHs is in $out; rerun when it lands"
   mkdir -p "$ev"
   for t in "$@"; do nat+=("$test_dir/$t.bvh"); wav+=("$test_dir/$t.wav"); rl+=("$test_dir/$t.rules.json"); done
   for c in "${conditions[@]}"; do
@@ -157,7 +157,7 @@ do_synth_tensors() {
 stage "synthetic: training tensors (for the phase manifold plot)" "$syn/train.safetensors" do_synth_tensors
 
 do_synth_eval() { eval_all "$syn/db.qpgdb" "$train_dir" "$test_dir" "$syn/generated" "$syn/eval" 1 "${test_takes[@]}"; touch "$syn/eval/.done"; }
-stage "synthetic: eval" "$syn/eval/.done" do_synth_eval
+[ "$have_eval" = 1 ] && stage "synthetic: eval" "$syn/eval/.done" do_synth_eval
 
 # ---- real speech ----------------------------------------------------------------------------
 real="$out/real"
@@ -166,7 +166,7 @@ if [ "${SKIP_REAL:-0}" != 1 ] && [ -d "$beat" ]; then
   take="$(basename "$(ls "$beat"/*.bvh | head -1)" .bvh)"
   real_test=("${take}_tail")
   do_own() { "$repo/scripts/own_speaker.sh" "$beat" "$out/beat" --no-generate --threads "$threads"; }
-  stage "real: own_speaker.sh (models trained without the last 15 s)" "$out/beat/models/phase_encoder.json" do_own
+  stage "real: own_speaker.sh (models trained without the last 15 s)" "$out/beat/timings.tsv" do_own
   do_cut() {
     rm -rf "$real/train.tmp" "$real/test.tmp"
     "$py" "$repo/scripts/cut_take.py" --take "$beat/$take" --tail-seconds 15 \
@@ -185,7 +185,7 @@ if [ "${SKIP_REAL:-0}" != 1 ] && [ -d "$beat" ]; then
   do_real_gen() { generate_all "$real/db.qpgdb" "$out/beat/models" "$real/test" "$real/generated" "${real_test[@]}"; touch "$real/generated/.done"; }
   stage "real: generate, 6 conditions, the held-out 15 s" "$real/generated/.done" do_real_gen
   do_real_eval() { eval_all "$real/db.qpgdb" "$real/train" "$real/test" "$real/generated" "$real/eval" 0 "${real_test[@]}"; touch "$real/eval/.done"; }
-  stage "real: eval" "$real/eval/.done" do_real_eval
+  [ "$have_eval" = 1 ] && stage "real: eval" "$real/eval/.done" do_real_eval
 else
   echo "note: real speech skipped (SKIP_REAL=1 or $beat absent)"
 fi
@@ -196,23 +196,27 @@ mkdir -p "$plots"
 models() { (cd "$repo/models" && "$py" -m qpgesture_models.cli "$@"); }
 do_plots() {
   local hist
+  models plot-phase-pca --tensors "$syn/train.safetensors" --out "$plots/phase_pca.png" \
+    --model "$repo/models/default/phase_encoder.onnx"
+  models plot-codes --codes "$syn/generated/full/${test_takes[0]}.codes.json" \
+    --words "$test_dir/${test_takes[0]}.json" --out "$plots/codes_timeline.png" --seconds 12 \
+    --title "held-out take ${test_takes[0]}, full system: codes per step, winning modality, words"
+  [ "$have_eval" = 1 ] || return 0
   hist="$("$py" "$repo/scripts/ablation_report.py" find-speed-hist "$syn/eval/full.plots")"
   models plot-speed-hist --hist "$hist" --out "$plots/speed_hist_full.png" \
     --title "joint speed, natural vs generated (full system, synthetic speaker, held-out takes)"
   hist="$("$py" "$repo/scripts/ablation_report.py" find-speed-hist "$syn/eval/mismatched.plots")"
   models plot-speed-hist --hist "$hist" --out "$plots/speed_hist_mismatched.png" \
     --title "joint speed, natural vs generated (mismatched baseline, synthetic speaker)"
-  models plot-phase-pca --tensors "$syn/train.safetensors" --out "$plots/phase_pca.png" \
-    --model "$repo/models/default/phase_encoder.onnx"
-  models plot-codes --codes "$syn/generated/full/${test_takes[0]}.codes.json" \
-    --words "$test_dir/${test_takes[0]}.json" --out "$plots/codes_timeline.png" --seconds 12 \
-    --title "held-out take ${test_takes[0]}, full system: codes per step, winning modality, words"
   touch "$plots/.done"
 }
 stage "plots (synthetic speaker only: nothing of the licensed take goes into docs/)" "$plots/.done" do_plots
+[ "$have_eval" = 1 ] || die "no 'qpgesture eval' in this build: generated BVHs and plots are in $out; rerun this command when it lands to finish (the done steps are skipped)"
 
 banner "docs/EVALUATION.md"
+t0="$(date +%s.%N)"
 "$py" "$repo/scripts/ablation_report.py" report --out-dir "$out" --doc "$repo/docs/EVALUATION.md" \
   --png-dir "$repo/docs/eval" --command "scripts/ablation.sh${1:+ $1}"
+printf 'report\t%s\n' "$(awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN{printf "%.1f", b - a}')" >>"$timings"
 exit 0
 }

@@ -119,6 +119,11 @@ def _is_number(v) -> bool:
     return isinstance(v, float)
 
 
+def _render(v) -> str:
+    """JSON text of a parameter value, its number literals (strings after parse_float=str) bare."""
+    return re.sub(r'"(-?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)"', r"\1", json.dumps(v))
+
+
 def _literal(v) -> str:
     return v if isinstance(v, str) else str(v)
 
@@ -278,9 +283,9 @@ def report(out_dir: Path, doc: Path, png_dir: Path, command: str) -> Path:
         pngs.append(p.name)
     rel = os.path.relpath(png_dir, doc.parent)
     L = ["# Evaluation: the ablation study", "",
-         f"Made by `{command}` (scripts/ablation.sh, then scripts/ablation_report.py); every number "
-         "below is copied from the eval JSONs that `qpgesture eval` wrote under the output folder. "
-         "Rerun the command to rebuild this page.", "",
+         f"Made by `{command}`, which runs the study and then `scripts/ablation_report.py report`; "
+         "every number below is the number literal of an eval JSON that `qpgesture eval` wrote "
+         "under the output folder, copied as written. Rerun the command to rebuild this page.", "",
          f"- date: {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}",
          f"- commit: {git_commit(repo)}",
          f"- machine: {machine()}", ""]
@@ -303,7 +308,7 @@ def report(out_dir: Path, doc: Path, png_dir: Path, command: str) -> Path:
         src = ", ".join(f"`{p}`" for p in sorted(used_all.get(key, ()))) or "not in the eval JSON"
         L.append(f"- **{header}**: {text} (field: {src})")
         for k, v in params.items():
-            L.append(f"  - {k}: `{json.dumps(v)}`")
+            L.append(f"  - {k}: `{_render(v)}`")
     L += ["", "Conditions (flags of `qpgesture generate`): full (none), without audio (`--no-audio`), "
           "without text (`--no-text`), without phase (`--no-phase`), audio by cosine "
           "(`--audio-metric cosine`, on the database's continuous log-mel features), mismatched "
@@ -320,6 +325,17 @@ def report(out_dir: Path, doc: Path, png_dir: Path, command: str) -> Path:
             L += [captions.get(p, p), "", f"![{p}]({rel}/{p})", ""]
         L += ["Only the synthetic speaker is plotted: plots of the licensed take (its words, its "
               "motion's statistics) stay in the output folder.", ""]
+    L += ["## Commands", "", "What the driver runs, per stage (OUT is its output folder):", "", "```sh",
+          "qpgesture synth-corpus --out OUT/synth/corpus --seed 1 --minutes 28 --takes 28   # then takes 24..27 -> OUT/synth/test",
+          "qpgesture build-db --corpus OUT/synth/corpus --mirror --audio-features --out OUT/synth/db.qpgdb",
+          "qpgesture generate --audio T.wav --words T.json --db DB --models MODELS --seed 0 [FLAGS] --out COND/T.bvh --codes COND/T.codes.json",
+          "qpgesture eval --natural TEST/*.bvh --generated COND/*.bvh --audio TEST/*.wav [--rules TEST/*.rules.json] \\",
+          "  --codes COND/*.codes.json --db DB --corpus TRAIN --json COND.json --plots COND.plots",
+          "scripts/own_speaker.sh ../shared/data/beat OUT/beat --no-generate",
+          "scripts/cut_take.py --take ../shared/data/beat/NAME --tail-seconds 15 --head-dir OUT/real/train --tail-dir OUT/real/test",
+          "qpgesture build-db --corpus OUT/real/train --models OUT/beat/models --mirror --audio-features --out OUT/real/db.qpgdb",
+          "qpgesture-models plot-phase-pca | plot-codes | plot-speed-hist ...",
+          "```", ""]
     L += ["## Stage timings", "", "| stage | seconds |", "|---|---:|"]
     tt = out_dir / "timings.tsv"
     last = {}
