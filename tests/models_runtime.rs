@@ -237,18 +237,25 @@ fn toy_text_encoder_matches_its_stored_reference() {
     assert!(r.ok(), "{r:?}");
 }
 
-/// The real all-MiniLM-L6-v2 export (`scripts/setup.sh` makes it; not committed).
-#[test]
-fn real_text_encoder_matches_sentence_transformers() {
+/// The real all-MiniLM-L6-v2 export (`scripts/setup.sh` makes it; not committed), or `None`
+/// with a message.
+fn real_text_encoder() -> Option<TextEncoder> {
     let path = card_path(&default_dir(), Role::TextEncoder);
     if !path.is_file() {
         eprintln!(
             "skipped: {} is absent (scripts/setup.sh exports the text encoder)",
             path.display()
         );
-        return;
+        return None;
     }
-    let te = TextEncoder::load(&path, &config()).unwrap();
+    Some(TextEncoder::load(&path, &config()).unwrap())
+}
+
+#[test]
+fn real_text_encoder_matches_sentence_transformers() {
+    let Some(te) = real_text_encoder() else {
+        return;
+    };
     assert_eq!(te.dim(), 384);
     let r = reference_check(&te).unwrap();
     assert_eq!(r.sentences, 20);
@@ -265,15 +272,9 @@ fn real_text_encoder_matches_sentence_transformers() {
 /// number, their lengths and its place among them.
 #[test]
 fn real_text_encoder_gives_a_sentence_the_same_bits_in_every_batch() {
-    let path = card_path(&default_dir(), Role::TextEncoder);
-    if !path.is_file() {
-        eprintln!(
-            "skipped: {} is absent (scripts/setup.sh exports the text encoder)",
-            path.display()
-        );
+    let Some(te) = real_text_encoder() else {
         return;
-    }
-    let te = TextEncoder::load(&path, &config()).unwrap();
+    };
     let vocabulary: Vec<&str> = "i you we they think big small no yes here there is are the a \
         market house went home show me other way round please what about it really very red left \
         side over and then all after long day at work hand know this that right so do"
