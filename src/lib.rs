@@ -9,6 +9,7 @@ pub mod corpus;
 pub mod database;
 pub mod engine;
 pub mod error;
+pub mod eval;
 pub mod loadtest;
 pub mod matching;
 pub mod models;

@@ -26,9 +26,14 @@ pub enum Role {
     VqvaeEncoder,
     VqvaeDecoder,
     PhaseEncoder,
+    /// The evaluation's motion autoencoder (encoder half) for FGD in feature space; not part of
+    /// a model set: serving and `build-db` never need it.
+    MotionEncoder,
 }
 
 impl Role {
+    /// The five roles of the method, which a model set (`ModelSet`, the default layout) needs.
+    /// [`Role::MotionEncoder`] is not among them.
     pub const ALL: [Role; 5] = [
         Role::AudioQuantizer,
         Role::TextEncoder,
@@ -45,6 +50,7 @@ impl Role {
             Role::VqvaeEncoder => "vqvae_encoder",
             Role::VqvaeDecoder => "vqvae_decoder",
             Role::PhaseEncoder => "phase_encoder",
+            Role::MotionEncoder => "motion_encoder",
         }
     }
 }
@@ -262,7 +268,7 @@ mod tests {
         let role: Role = serde_json::from_str(r#""vqvae_decoder""#).unwrap();
         assert_eq!(role, Role::VqvaeDecoder);
         assert!(serde_json::from_str::<Role>(r#""vocoder""#).is_err());
-        for r in Role::ALL {
+        for r in Role::ALL.into_iter().chain([Role::MotionEncoder]) {
             let back: Role = serde_json::from_value(serde_json::json!(r.as_str())).unwrap();
             assert_eq!(back, r);
         }

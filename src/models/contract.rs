@@ -67,6 +67,14 @@ fn needs(params: &Params) -> (Vec<Need>, Vec<Need>) {
                 ],
             )
         }
+        Params::MotionEncoder(p) => (
+            vec![need(
+                "positions",
+                F,
+                &[any, Some(p.window as u64), Some(p.joints.len() as u64 * 3)],
+            )],
+            vec![need("latent", F, &[any, Some(p.latent_dim as u64)])],
+        ),
     }
 }
 

@@ -3,7 +3,7 @@
 //! - [`runtime`]: finding and loading the ONNX Runtime shared library, session options.
 //! - [`card`], [`params`], [`contract`]: model cards (docs/FORMATS.md) and their validation.
 //! - [`session`]: [`Model`], a validated card with its session; [`requirements`] for callers.
-//! - [`audio`], [`text`], [`vqvae`], [`phase`]: typed wrappers, one per role.
+//! - [`audio`], [`text`], [`vqvae`], [`phase`], [`motion_encoder`]: typed wrappers, one per role.
 //! - [`set`]: the default models directory and [`ModelSet`]; [`probe`] and [`check`] for
 //!   `qpgesture models check`.
 
@@ -11,6 +11,7 @@ pub mod audio;
 pub mod card;
 pub mod check;
 pub mod contract;
+pub mod motion_encoder;
 pub mod params;
 pub mod phase;
 pub mod probe;
@@ -24,9 +25,10 @@ pub mod vqvae;
 
 pub use audio::{symbol, AudioQuantizer, StreamingQuantizer, Token};
 pub use card::{Card, DType, Dim, ModelCard, Role, TensorSpec};
+pub use motion_encoder::MotionEncoder;
 pub use params::{
-    AudioParams, Params, PhaseParams, TextParams, VqvaeParams, DOWNSAMPLE, FPS, FRAME_DIM,
-    PHASE_CHANNELS, PHASE_WINDOW, SAMPLE_RATE,
+    AudioParams, MotionEncoderParams, Params, PhaseParams, TextParams, VqvaeParams, DOWNSAMPLE,
+    FPS, FRAME_DIM, PHASE_CHANNELS, PHASE_WINDOW, SAMPLE_RATE,
 };
 pub use phase::{Phase, PhaseEncoder, Velocity, MANIFOLD_DIM};
 pub use requirements::Requirements;

@@ -79,6 +79,22 @@ pub struct PhaseParams {
     pub input_dim: usize,
 }
 
+/// The evaluation's motion encoder: windows of canonical joint positions to a latent vector.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MotionEncoderParams {
+    /// Frames per window.
+    pub window: usize,
+    /// The rate of the windows' frames.
+    pub fps: u32,
+    /// Frames between the starts of consecutive windows.
+    pub stride: usize,
+    pub latent_dim: usize,
+    /// The joints of each frame, in order: the 15 canonical joints.
+    pub joints: Vec<String>,
+    /// The positions' unit: `cm`.
+    pub units: String,
+}
+
 /// A card's typed `params`, by role.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Params {
@@ -87,6 +103,7 @@ pub enum Params {
     VqvaeEncoder(VqvaeParams),
     VqvaeDecoder(VqvaeParams),
     Phase(PhaseParams),
+    MotionEncoder(MotionEncoderParams),
 }
 
 fn typed<T: DeserializeOwned>(what: &str, role: Role, value: &serde_json::Value) -> Result<T> {
@@ -111,6 +128,7 @@ impl Params {
             Role::VqvaeEncoder => Params::VqvaeEncoder(typed(what, role, value)?),
             Role::VqvaeDecoder => Params::VqvaeDecoder(typed(what, role, value)?),
             Role::PhaseEncoder => Params::Phase(typed(what, role, value)?),
+            Role::MotionEncoder => Params::MotionEncoder(typed(what, role, value)?),
         };
         params.check(what)?;
         Ok(params)
@@ -122,6 +140,7 @@ impl Params {
             Params::Text(p) => check_text(what, p),
             Params::VqvaeEncoder(p) | Params::VqvaeDecoder(p) => check_vqvae(what, p),
             Params::Phase(p) => check_phase(what, p),
+            Params::MotionEncoder(p) => check_motion_encoder(what, p),
         }
     }
 
@@ -268,6 +287,25 @@ fn check_phase(what: &str, p: &PhaseParams) -> Result<()> {
     })
 }
 
+fn check_motion_encoder(what: &str, p: &MotionEncoderParams) -> Result<()> {
+    use crate::motion::canonical::CANONICAL_JOINTS;
+    ensure(what, p.window >= 2, || {
+        format!("params.window is {}, expected at least 2", p.window)
+    })?;
+    ensure(what, p.fps > 0, || "params.fps is 0".into())?;
+    ensure(what, p.stride > 0, || "params.stride is 0".into())?;
+    ensure(what, p.latent_dim > 0, || "params.latent_dim is 0".into())?;
+    ensure(what, p.joints == CANONICAL_JOINTS, || {
+        format!(
+            "params.joints is {:?}, expected the canonical joints {CANONICAL_JOINTS:?}",
+            p.joints
+        )
+    })?;
+    ensure(what, p.units == "cm", || {
+        format!("params.units is `{}`, expected `cm`", p.units)
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -309,5 +347,21 @@ mod tests {
         let ph = json!({"window": 120, "channels": 8, "fps": 60, "input_dim": 135});
         let m = message(Params::parse("ph", Role::PhaseEncoder, &ph));
         assert!(m.contains("window is 120, expected 240"), "{m}");
+    }
+
+    #[test]
+    fn motion_encoder_params_are_checked() {
+        let joints = crate::motion::canonical::CANONICAL_JOINTS;
+        let good = json!({"window": 64, "fps": 30, "stride": 8, "latent_dim": 32,
+                          "joints": joints, "units": "cm"});
+        assert!(Params::parse("me", Role::MotionEncoder, &good).is_ok());
+        let mut v = good.clone();
+        v["units"] = json!("m");
+        let m = message(Params::parse("me", Role::MotionEncoder, &v));
+        assert!(m.contains("units is `m`"), "{m}");
+        let mut v = good;
+        v["joints"] = json!(["Spine"]);
+        let m = message(Params::parse("me", Role::MotionEncoder, &v));
+        assert!(m.contains("params.joints"), "{m}");
     }
 }

@@ -34,6 +34,7 @@ pub fn producer(role: Role) -> &'static str {
         Role::PhaseEncoder => {
             "`qpgesture-models train-phase` then `export-phase` (committed in models/default)"
         }
+        Role::MotionEncoder => "the motion autoencoder training of `qpgesture-models`",
     }
 }
 

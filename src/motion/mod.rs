@@ -4,6 +4,7 @@
 pub mod bvh;
 pub mod canonical;
 pub mod features;
+pub mod kinematics;
 pub mod mean;
 pub mod mirror;
 pub mod resample;
@@ -13,6 +14,7 @@ pub mod standardize;
 
 pub use canonical::{JointMap, Resolved, CANONICAL_JOINTS};
 pub use features::{apply_features, features, rotational_velocity, Frame, FRAME_DIM};
+pub use kinematics::{forward, GlobalPose};
 pub use mean::mean_pose;
 pub use mirror::{mirror, MirrorMap};
 pub use resample::resample;

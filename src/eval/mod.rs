@@ -1,0 +1,23 @@
+//! `qpgesture eval`: objective metrics of generated against natural motion.
+//!
+//! Every metric reads [`EvalMotion`]: the 15 canonical joints' positions in cm, root-relative
+//! and heading-free ([`positions`]). One module per metric, each documenting its definition:
+//! [`hellinger`] (joint-speed histograms), [`jerk`] (average jerk and acceleration),
+//! [`frechet`] (FGD on raw positions, and the formula for [`feature`]'s FGD on motion-encoder
+//! latents), [`diversity`] (BEAT's L1div) and [`smoothness`] (acceleration at step joins).
+//! [`report`] runs them all over two sets of BVH files; [`corpus_positions`] writes the
+//! positions of a corpus for training the motion encoder.
+
+pub mod corpus_positions;
+pub mod derivative;
+pub mod diversity;
+pub mod feature;
+pub mod frechet;
+pub mod hellinger;
+pub mod jerk;
+pub mod positions;
+pub mod report;
+pub mod smoothness;
+
+pub use positions::{gesture_speed, positions, read_positions, EvalMotion, ARM_JOINTS};
+pub use report::{evaluate, EvalOptions, EvalReport};
