@@ -1,5 +1,5 @@
-//! `qpgesture corpus check DIR [--json]` and `qpgesture corpus export DIR --out FILE
-//! [--no-mirror]`.
+//! `qpgesture corpus check DIR [--json]`, `qpgesture corpus export DIR --out FILE
+//! [--no-mirror]` and `qpgesture corpus positions DIR --out FILE [--fps 30]`.
 
 use crate::corpus::check::{check, CorpusReport, TakeReport};
 use std::fmt::Write as _;
@@ -34,6 +34,19 @@ enum CorpusCommand {
         #[arg(long)]
         no_mirror: bool,
     },
+    /// Write the eval positions (15 canonical joints, cm, root-relative, heading-free) of every
+    /// take to one safetensors file (docs/FORMATS.md, "Positions file"), for training the
+    /// motion encoder of `qpgesture eval`.
+    Positions {
+        /// The corpus folder.
+        dir: PathBuf,
+        /// The safetensors file to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// The rate of the positions.
+        #[arg(long, default_value_t = 30.0)]
+        fps: f64,
+    },
 }
 
 pub fn run(args: CorpusArgs) -> crate::Result<ExitCode> {
@@ -63,11 +76,16 @@ pub fn run(args: CorpusArgs) -> crate::Result<ExitCode> {
             emit(&format!("{summary}\n"))?;
             Ok(ExitCode::SUCCESS)
         }
+        CorpusCommand::Positions { dir, out, fps } => {
+            let summary = crate::eval::corpus_positions::export_positions(&dir, &out, fps)?;
+            emit(&format!("{summary}\n"))?;
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
 
 /// Writes to stdout; a closed pipe (`… | head`) is not an error.
-fn emit(text: &str) -> crate::Result<()> {
+pub(super) fn emit(text: &str) -> crate::Result<()> {
     use std::io::Write;
     match std::io::stdout().lock().write_all(text.as_bytes()) {
         Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(crate::Error::io("stdout", e)),

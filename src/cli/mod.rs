@@ -3,6 +3,7 @@
 mod controls;
 mod corpus;
 mod db;
+mod eval;
 mod generate;
 mod loadtest;
 mod models;
@@ -45,6 +46,8 @@ pub enum Command {
     Serve(serve::ServeArgs),
     /// Load-test a server with concurrent real-time gRPC streams.
     Loadtest(loadtest::LoadtestArgs),
+    /// Objective metrics of generated against natural motion (BVH files).
+    Eval(eval::EvalArgs),
 }
 
 pub fn init_tracing(verbose: u8) {
@@ -76,6 +79,7 @@ pub fn run(cli: Cli, matches: Option<&clap::ArgMatches>) -> crate::Result<ExitCo
             serve::run(args, matches.and_then(|m| m.subcommand_matches("serve")))
         }
         Command::Loadtest(args) => loadtest::run(args),
+        Command::Eval(args) => eval::run(args),
     }
 }
 

@@ -5,7 +5,8 @@
 //! [`hellinger`] (joint-speed histograms), [`jerk`] (average jerk and acceleration),
 //! [`frechet`] (FGD on raw positions, and the formula for [`feature`]'s FGD on motion-encoder
 //! latents), [`diversity`] (BEAT's L1div) and [`smoothness`] (acceleration at step joins).
-//! [`report`] runs them all over two sets of BVH files; [`corpus_positions`] writes the
+//! [`report`] runs them all over two sets of BVH files ([`render`]: as text, [`plots`]: the
+//! data for plots); [`corpus_positions`] writes the
 //! positions of a corpus for training the motion encoder.
 
 pub mod corpus_positions;
@@ -15,7 +16,9 @@ pub mod feature;
 pub mod frechet;
 pub mod hellinger;
 pub mod jerk;
+pub mod plots;
 pub mod positions;
+pub mod render;
 pub mod report;
 pub mod smoothness;
 

@@ -92,6 +92,13 @@ pub struct EvalReport {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub speech: Option<serde_json::Value>,
     pub notes: Vec<String>,
+    /// The pooled speed histograms behind `hellinger` (for `--plots`).
+    #[serde(skip)]
+    pub speed_histograms: Sides<SpeedHistograms>,
+    /// Every file's eval positions, in argument order (for the speech metrics'
+    /// `gesture_speed`).
+    #[serde(skip)]
+    pub motions: Sides<Vec<EvalMotion>>,
 }
 
 /// The takes read once: motion at the source rate and eval positions at the eval rate.
@@ -172,14 +179,24 @@ pub fn evaluate(
         .iter()
         .map(|p| read_take(p, fps))
         .collect::<Result<_>>()?;
+    let mut notes = Vec::new();
+    for t in nat.iter().chain(&gen) {
+        if t.info.source_fps < fps {
+            notes.push(format!(
+                "{}: upsampled from {} to {fps} fps; interpolated frames bend only at source                  frames, which biases jerk, acceleration and join smoothness",
+                t.info.path.display(),
+                t.info.source_fps
+            ));
+        }
+    }
     let nat_eval: Vec<EvalMotion> = nat.iter().map(|t| t.eval.clone()).collect();
     let gen_eval: Vec<EvalMotion> = gen.iter().map(|t| t.eval.clone()).collect();
-    let mut notes = Vec::new();
 
-    let hellinger = hellinger::report(
-        &SpeedHistograms::of(&nat_eval),
-        &SpeedHistograms::of(&gen_eval),
-    );
+    let speed_histograms = Sides {
+        natural: SpeedHistograms::of(&nat_eval),
+        generated: SpeedHistograms::of(&gen_eval),
+    };
+    let hellinger = hellinger::report(&speed_histograms.natural, &speed_histograms.generated);
     let summary = |takes: &[EvalMotion], f: fn(&EvalMotion) -> Option<f64>| {
         Summary::of(takes.iter().map(f).collect())
     };
@@ -248,6 +265,11 @@ pub fn evaluate(
         smoothness,
         speech: None,
         notes,
+        speed_histograms,
+        motions: Sides {
+            natural: nat_eval,
+            generated: gen_eval,
+        },
     })
 }
 

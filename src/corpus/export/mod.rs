@@ -10,7 +10,7 @@
 mod clips;
 mod frames;
 mod hash;
-mod tensors;
+pub(crate) mod tensors;
 
 pub use clips::{clip_ranges, split_times, CLIP_GAP};
 pub use hash::corpus_sha256;
