@@ -8,7 +8,7 @@
 //! `joints` (JSON list), `takes` (JSON list of `{name, frames, source_fps}`) and
 //! `corpus_sha256` (as the export's).
 
-use super::positions::positions;
+use super::positions::{in_file, positions};
 use crate::corpus::check::progress;
 use crate::corpus::export::corpus_sha256;
 use crate::corpus::export::tensors::{write, Tensor};
@@ -68,12 +68,7 @@ pub fn export_positions(dir: &Path, out: &Path, fps: f64) -> Result<PositionsSum
     for files in &takes {
         bar.set_message(files.name.clone());
         let take = read_usable(dir, files)?;
-        let m = positions(&take.motion, fps).map_err(|e| match e {
-            Error::Mismatch { what, message } => {
-                Error::mismatch(format!("take {} ({what})", files.name), message)
-            }
-            other => other,
-        })?;
+        let m = positions(&take.motion, fps).map_err(|e| in_file(e, &files.bvh))?;
         let data: Vec<f32> = m
             .positions
             .iter()

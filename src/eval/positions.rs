@@ -54,21 +54,31 @@ impl EvalMotion {
 }
 
 /// Reads `path` and computes its eval positions at `fps`. A missing file is
-/// [`crate::ErrorKind::NotFound`]; a rig without the arm joints a [`Error::Mismatch`].
+/// [`crate::ErrorKind::NotFound`]; a rig without the arm joints a [`Error::Mismatch`] naming
+/// the file.
 pub fn read_positions(path: &Path, fps: f64) -> Result<EvalMotion> {
+    positions(&read_bvh(path)?, fps).map_err(|e| in_file(e, path))
+}
+
+/// The motion of the BVH file `path`; a missing file is [`crate::ErrorKind::NotFound`].
+pub fn read_bvh(path: &Path) -> Result<Motion> {
     if !path.is_file() {
         return Err(Error::NotFound(format!(
             "{}: no such BVH file",
             path.display()
         )));
     }
-    let (motion, _warnings) = bvh::read(path)?;
-    positions(&motion, fps).map_err(|e| match e {
+    Ok(bvh::read(path)?.0)
+}
+
+/// A mismatch error of [`positions`] with the file it is about named.
+pub fn in_file(e: Error, path: &Path) -> Error {
+    match e {
         Error::Mismatch { what, message } => {
             Error::mismatch(format!("{} ({what})", path.display()), message)
         }
         other => other,
-    })
+    }
 }
 
 /// The eval positions of `motion` at `fps` (see the module documentation).

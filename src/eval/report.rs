@@ -9,10 +9,10 @@ use super::feature::{self, FeatureFgd, FeatureParams};
 use super::frechet::{self, FrechetReport};
 use super::hellinger::{self, HellingerReport, SpeedHistograms};
 use super::jerk::{average_acceleration, average_jerk, Summary};
-use super::positions::{positions, EvalMotion};
+use super::positions::{in_file, positions, read_bvh, EvalMotion};
 use super::smoothness::{join_smoothness, time_grid, JoinSmoothness};
 use crate::models::{MotionEncoder, SessionConfig};
-use crate::motion::{bvh, Motion};
+use crate::motion::Motion;
 use crate::{Error, ErrorKind, Result};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -109,14 +109,8 @@ struct Take {
 }
 
 fn read_take(path: &Path, fps: f64) -> Result<Take> {
-    if !path.is_file() {
-        return Err(Error::NotFound(format!(
-            "{}: no such BVH file",
-            path.display()
-        )));
-    }
-    let (motion, _) = bvh::read(path)?;
-    let eval = positions(&motion, fps).map_err(|e| name_file(e, path))?;
+    let motion = read_bvh(path)?;
+    let eval = positions(&motion, fps).map_err(|e| in_file(e, path))?;
     tracing::info!(
         "{}: {} frames at {} fps → {} at {fps}",
         path.display(),
@@ -134,15 +128,6 @@ fn read_take(path: &Path, fps: f64) -> Result<Take> {
         motion,
         eval,
     })
-}
-
-fn name_file(e: Error, path: &Path) -> Error {
-    match e {
-        Error::Mismatch { what, message } => {
-            Error::mismatch(format!("{} ({what})", path.display()), message)
-        }
-        other => other,
-    }
 }
 
 /// Runs every motion metric (see the module documentation). Fails with a not-found, invalid or
