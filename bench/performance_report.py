@@ -73,6 +73,15 @@ def sustained(reports):
     return best
 
 
+def prom_value(text, name):
+    """The value of an unlabelled sample `name` in Prometheus text format (0 when absent)."""
+    for line in text.splitlines():
+        parts = line.split()
+        if len(parts) == 2 and parts[0] == name:
+            return float(parts[1])
+    return 0.0
+
+
 def mb(kb):
     return f"{kb / 1024:.1f}"
 
@@ -408,6 +417,45 @@ class Report:
         self.cmds("take", *[f"loadtest {n}" for n in ns])
         self.w()
 
+    def batching(self):
+        nb = self.out / "nobatch"
+        if not nb.is_dir():
+            return
+        clk = int((self.out / "loadtest" / "clk_tck.txt").read_text().strip())
+        metrics = (self.out / "server" / "metrics_end.txt").read_text()
+        count = prom_value(metrics, "qpgesture_text_batch_sentences_count")
+        total = prom_value(metrics, "qpgesture_text_batch_sentences_sum")
+        self.w("## Text encoder batching across streams")
+        self.w()
+        self.w("The same load on a second server with `--text-batch 0` (each step embeds its own")
+        self.w("sentence on the compute pool) against the runs above (batching on, the default). The")
+        self.w("codes are the same either way (tested); only the cost moves.")
+        if count:
+            self.w(f"Over all the runs above the batched server ran the text encoder {count:,.0f} times for")
+            self.w(f"{total:,.0f} distinct sentences ({total / count:.2f} per run).")
+        self.w()
+        self.w("| streams | batching | load before | step compute p50 / p99 ms | lag p50 / p99 ms | steps/s | server CPU | errors |")
+        self.w("|---:|---|---|---|---|---:|---:|---|")
+        ns = sorted(int(p.stem[1:]) for p in nb.glob("n*.json"))
+        for n in ns:
+            for label, folder, part in (("on", self.out / "loadtest", f"loadtest {n}"), ("off", nb, f"nobatch {n}")):
+                if not (folder / f"n{n}.json").is_file():
+                    continue
+                r = read_json(folder / f"n{n}.json")
+                cpu = read_json(folder / f"server_cpu_{n}.json")
+                c, l = r["step_compute_ms"], r["lag_ms"]
+                scpu = cpu_percent(cpu["server_cpu_ticks"], clk, cpu["wall_s"])
+                errors = ", ".join(f"{k} {v}" for k, v in r["errors"].items()) or "none"
+                self.w(
+                    f"| {n} | {label} | {self.load_of(part)} | {c['p50']:.1f} / {c['p99']:.1f} | "
+                    f"{l['p50']:.0f} / {l['p99']:.0f} | {r['steps_per_second']:.1f} | {scpu:.0f} % | {errors} |"
+                )
+        self.w()
+        self.w("Commands:")
+        self.w()
+        self.cmds("server nobatch", *[f"nobatch {n}" for n in ns])
+        self.w()
+
     def footer(self):
         self.w("## Raw outputs")
         self.w()
@@ -482,6 +530,7 @@ class Report:
         self.build()
         self.server()
         self.loadtest()
+        self.batching()
         self.footer()
         return "\n".join(self.lines) + "\n"
 

@@ -88,10 +88,11 @@ eval_all() {
     gen_bvh=() codes=()
     for t in "$@"; do gen_bvh+=("$gen/$c/$t.bvh"); codes+=("$gen/$c/$t.codes.json"); done
     local extra=()
-    [ "$rules" = 1 ] && extra+=(--rules "${rl[@]}")
+    # The rules (synthetic speaker only) give audio appropriateness; with the codes, the
+    # database and its source takes also text appropriateness.
+    [ "$rules" = 1 ] && extra+=(--rules "${rl[@]}" --codes "${codes[@]}" --db "$db" --corpus "$train")
     rm -rf "$ev/$c.plots.tmp"
     "$bin" eval --natural "${nat[@]}" --generated "${gen_bvh[@]}" --audio "${wav[@]}" "${extra[@]}" \
-      --codes "${codes[@]}" --db "$db" --corpus "$train" \
       --json "$ev/$c.tmp.json" --plots "$ev/$c.plots.tmp"
     rm -rf "$ev/$c.plots" && mv "$ev/$c.plots.tmp" "$ev/$c.plots"
     mv "$ev/$c.tmp.json" "$ev/$c.json"

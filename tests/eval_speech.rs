@@ -7,20 +7,10 @@
 use indicatif::ProgressBar;
 use qpgesture::corpus::synth::{self, SynthOptions};
 use qpgesture::eval::speech::{self, SpeechInputs};
-use qpgesture::motion::{bvh, Motion, Quat};
+use qpgesture::eval::{gesture_speed, read_positions};
+use qpgesture::motion::bvh;
 use qpgesture::ErrorKind;
 use std::path::Path;
-
-const ARM_JOINTS: [&str; 8] = [
-    "RightShoulder",
-    "RightArm",
-    "RightForeArm",
-    "RightHand",
-    "LeftShoulder",
-    "LeftArm",
-    "LeftForeArm",
-    "LeftHand",
-];
 
 /// A synthetic corpus in `dir` (its take names), or `None` (with a message) without espeak-ng.
 fn corpus(dir: &Path, seed: u64, minutes: f64, takes: usize) -> Option<Vec<String>> {
@@ -42,54 +32,9 @@ fn corpus(dir: &Path, seed: u64, minutes: f64, takes: usize) -> Option<Vec<Strin
     }
 }
 
-/// A crude arm speed: forward kinematics of the 8 arm joints (world position of each joint's
-/// origin), the mean over them of |Δp| · fps (cm/s), the first frame repeating the second's.
-fn arm_speed(m: &Motion) -> Vec<f64> {
-    let joints: Vec<usize> = ARM_JOINTS
-        .iter()
-        .map(|n| m.skeleton.find(n).expect("BEAT's arm joints"))
-        .collect();
-    let positions: Vec<Vec<[f64; 3]>> = m
-        .frames
-        .iter()
-        .map(|f| {
-            let mut rot: Vec<Quat> = Vec::with_capacity(f.rotations.len());
-            let mut pos: Vec<[f64; 3]> = Vec::with_capacity(f.rotations.len());
-            for (i, j) in m.skeleton.joints.iter().enumerate() {
-                let (q, p) = match j.parent {
-                    Some(pa) => {
-                        let o = rot[pa].rotate(f.translations[i]);
-                        let b = pos[pa];
-                        (
-                            rot[pa] * f.rotations[i],
-                            [b[0] + o[0], b[1] + o[1], b[2] + o[2]],
-                        )
-                    }
-                    None => (f.rotations[i], f.translations[i]),
-                };
-                rot.push(q);
-                pos.push(p);
-            }
-            joints.iter().map(|&j| pos[j]).collect()
-        })
-        .collect();
-    let mut speed: Vec<f64> = positions
-        .windows(2)
-        .map(|w| {
-            let total: f64 = w[0]
-                .iter()
-                .zip(&w[1])
-                .map(|(a, b)| {
-                    ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt()
-                })
-                .sum();
-            total / joints.len() as f64 * m.fps
-        })
-        .collect();
-    if let Some(&first) = speed.first() {
-        speed.insert(0, first);
-    }
-    speed
+/// The arm speed `qpgesture eval` uses, at the BVH's own rate.
+fn arm_speed(path: &Path, fps: f64) -> Vec<f64> {
+    gesture_speed(&read_positions(path, fps).expect("eval positions"))
 }
 
 #[test]
@@ -100,8 +45,9 @@ fn natural_synthetic_motion_scores_above_its_shuffled_control() {
         return;
     };
     let name = &names[0];
-    let (motion, _) = bvh::read(&dir.join(format!("{name}.bvh"))).expect("bvh");
-    let speed = arm_speed(&motion);
+    let bvh_path = dir.join(format!("{name}.bvh"));
+    let (motion, _) = bvh::read(&bvh_path).expect("bvh");
+    let speed = arm_speed(&bvh_path, motion.fps);
     let rules = dir.join(format!("{name}.rules.json"));
     let wav = dir.join(format!("{name}.wav"));
     let inputs = SpeechInputs {
@@ -150,6 +96,55 @@ fn natural_synthetic_motion_scores_above_its_shuffled_control() {
     assert!(b.beat >= b.bailando);
     let json = serde_json::to_value(&report).expect("report serialises");
     assert!(json["text_appropriateness"].is_null());
+
+    // Through `qpgesture eval`: the same figures, per file and pooled, for both sides.
+    let out = tmp.path().join("eval.json");
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_qpgesture"))
+        .arg("eval")
+        .arg("--natural")
+        .arg(&bvh_path)
+        .arg("--generated")
+        .arg(&bvh_path)
+        .arg("--audio")
+        .arg(&wav)
+        .arg("--rules")
+        .arg(&rules)
+        .arg("--json")
+        .arg(&out)
+        .status()
+        .expect("qpgesture runs");
+    assert!(status.success(), "eval failed: {status}");
+    let text = std::fs::read_to_string(&out).expect("eval JSON");
+    let json: serde_json::Value = serde_json::from_str(&text).expect("JSON");
+    for side in ["generated", "natural"] {
+        let pooled = &json["speech"][side]["pooled"]["audio_appropriateness"];
+        assert_eq!(
+            pooled["hits"].as_u64(),
+            Some(a.hits as u64),
+            "{side}: {pooled}"
+        );
+        assert_eq!(pooled["beats"].as_u64(), Some(a.beats as u64), "{side}");
+        let above = pooled["above_control"].as_f64().expect("above_control");
+        assert!(
+            (above - (a.share - a.control_share)).abs() < 1e-9,
+            "{side}: {above}"
+        );
+    }
+
+    // One audio file for two generated files is refused.
+    let refused = std::process::Command::new(env!("CARGO_BIN_EXE_qpgesture"))
+        .arg("eval")
+        .arg("--natural")
+        .arg(&bvh_path)
+        .arg("--generated")
+        .arg(&bvh_path)
+        .arg(&bvh_path)
+        .arg("--audio")
+        .arg(&wav)
+        .output()
+        .expect("qpgesture runs");
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("one per generated file"));
 }
 
 /// Runs `qpgesture generate` on the default database; the generated motion's arm speed.
@@ -169,7 +164,7 @@ fn generate(audio: &Path, words: &Path, out: &Path, codes: &Path, extra: &[&str]
         .expect("qpgesture runs");
     assert!(status.success(), "generate failed: {status}");
     let (motion, _) = bvh::read(out).expect("generated bvh");
-    arm_speed(&motion)
+    arm_speed(out, motion.fps)
 }
 
 /// Text and audio appropriateness of the full system against the mismatched baseline, on the

@@ -29,6 +29,7 @@ Importing this module does not import torch.
 
 from __future__ import annotations
 
+import json
 import hashlib
 import math
 from dataclasses import asdict, dataclass, field
@@ -144,7 +145,10 @@ def load_positions(path: str | Path, fps: int = FPS) -> Positions:
         raise PositionsError(f"{path}: units {units!r}, expected one of {sorted(UNIT_SCALE)}")
     order = list(range(N_JOINTS))
     if meta.get("joints"):
-        names = [j.strip() for j in meta["joints"].split(",") if j.strip()]
+        listed = meta["joints"].strip()
+        # `qpgesture corpus positions` writes a JSON array; a comma-separated list is accepted.
+        names = (json.loads(listed) if listed.startswith("[")
+                 else [j.strip() for j in listed.split(",") if j.strip()])
         missing = [j for j in JOINTS if j not in names]
         if missing:
             raise PositionsError(f"{path}: metadata joints lack {missing}")

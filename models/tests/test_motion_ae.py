@@ -30,8 +30,9 @@ def synthetic_take(seed: int, frames: int, fps: float = 30.0) -> np.ndarray:
     return x.reshape(frames, 15, 3).astype(np.float32)
 
 
-def write_positions(path, takes: dict, fps="30", joints=None, units="cm"):
-    meta = {"fps": fps, "joints": ",".join(joints or ma.JOINTS), "units": units}
+def write_positions(path, takes: dict, fps="30", joints=None, units="cm", json_joints=False):
+    names = list(joints or ma.JOINTS)
+    meta = {"fps": fps, "joints": json.dumps(names) if json_joints else ",".join(names), "units": units}
     save_file({f"positions/{k}": np.ascontiguousarray(v) for k, v in takes.items()}, str(path), metadata=meta)
     return path
 
@@ -62,6 +63,10 @@ def test_reader_reorders_joints_converts_units_and_resamples(tmp_path):
     # "a" read through the reversed joint list: joint 0 of the result is stored joint 14, x100
     np.testing.assert_allclose(got.takes[0][:, 0:3], 100 * x[::2, 14], rtol=1e-5, atol=1e-3)
     assert len(got.sha256) == 64
+    # The joint list as `qpgesture corpus positions` writes it: a JSON array.
+    q = write_positions(tmp_path / "q.safetensors", {"b": x[:, perm] / 100.0}, fps="60",
+                        joints=names, units="m", json_joints=True)
+    np.testing.assert_allclose(ma.load_positions(q).takes[0], got.takes[1], rtol=0, atol=0)
 
 
 def test_reader_rejects_bad_files(tmp_path):

@@ -117,9 +117,6 @@ pub fn render(r: &EvalReport) -> String {
     );
     let _ = writeln!(s, "  natural   {}", smooth(&r.smoothness.natural));
     let _ = writeln!(s, "  generated {}", smooth(&r.smoothness.generated));
-    if let Some(speech) = &r.speech {
-        let _ = writeln!(s, "\nSpeech metrics:\n{speech:#}");
-    }
     if !r.notes.is_empty() {
         s.push_str("\nnotes:\n");
         for n in &r.notes {

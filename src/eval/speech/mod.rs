@@ -15,6 +15,7 @@ pub mod appropriateness;
 pub mod backtrack;
 pub mod beats;
 pub mod onsets;
+pub mod pooled;
 pub mod rules;
 pub mod segments;
 
