@@ -36,46 +36,55 @@ CONDITIONS = [("full", "full system"), ("no_audio", "without audio"), ("no_text"
 
 # column key -> (header, candidate paths, default definition)
 METRICS = [
-    ("fgd", "FGD (feature)", ["fgd.feature", "fgd_feature", "fgd.value", "fgd"],
+    ("fgd", "FGD (feature)", ["fgd_feature.distance"],
      "Fréchet distance between Gaussians fitted to the motion encoder's 32-number latents of "
      "natural and generated 64-frame windows (30 fps, stride 8; encoder after Yoon et al. 2020, "
-     "models/default/motion_encoder.onnx)."),
-    ("fgd_raw", "FGD raw", ["fgd.raw", "fgd_raw", "fgd_raw_positions"],
-     "The same Fréchet distance on the raw windows of joint positions (no encoder)."),
-    ("hellinger", "Hellinger speed", ["hellinger.total", "hellinger_speed.total", "hellinger.value",
-                                      "hellinger_speed", "hellinger"],
+     "trained on the synthetic speaker: models/default/motion_encoder.onnx)."),
+    ("fgd_raw", "FGD raw (cm²)", ["fgd_raw.distance"],
+     "The same Fréchet distance on the raw 45-number per-frame joint positions (no encoder)."),
+    ("hellinger", "Hellinger speed", ["hellinger.total"],
      "Hellinger distance between the joint-speed histograms of natural and generated motion "
-     "(GENEA numerical evaluations: speed = frame difference × fps, per-joint norm, fixed bin "
-     "width), over all 15 joints."),
-    ("jerk", "jerk", ["jerk.generated", "jerk"],
-     "Average jerk (third derivative of joint position, norm, mean over joints and frames) of the "
-     "generated motion."),
-    ("acceleration", "acceleration", ["acceleration.generated", "acceleration", "acc.generated", "acc"],
-     "Average acceleration (second derivative, norm, mean) of the generated motion."),
-    ("beat_alignment", "beat alignment", ["beat_alignment.generated", "beat_alignment.value",
-                                          "beat_alignment", "beat_align"],
-     "Beat alignment between audio onsets and local minima of motion speed (BEAT's and "
-     "Bailando's definitions)."),
-    ("l1div", "L1div", ["l1div.generated", "l1div.value", "l1div", "diversity.l1div", "diversity"],
-     "Diversity: BEAT's L1div, the mean L1 distance of frames to the mean frame."),
-    ("join_smoothness", "join smoothness", ["join_smoothness.ratio", "join_smoothness.value",
-                                            "join_smoothness", "smoothness.join_ratio"],
-     "Acceleration at step joins over acceleration within steps (1 = joins as smooth as the rest)."),
-    ("audio_app", "audio appropriateness (control)", ["audio_appropriateness.value",
-                                                     "audio_appropriateness.share",
-                                                     "audio_appropriateness.generated",
-                                                     "audio_appropriateness"],
-     "Synthetic speaker: the share of rule beats with a generated speed peak within ±150 ms; in "
-     "brackets the same share against a time-shuffled control."),
-    ("text_app", "text appropriateness", ["text_appropriateness.value", "text_appropriateness.share",
-                                          "text_appropriateness.generated", "text_appropriateness"],
-     "Synthetic speaker: the share of keyword events whose step played a database segment of the "
-     "same keyword."),
+     "(GENEA numerical evaluations: speed = frame difference × fps, per-joint norm, 1 cm/s bins "
+     "to 200 cm/s plus an overflow bin), all 15 joints pooled."),
+    ("jerk", "jerk (cm/s³)", ["average_jerk.generated.mean"],
+     "Average jerk (third finite difference × fps³, norm, mean over joints and frames)."),
+    ("acceleration", "acceleration (cm/s²)", ["average_acceleration.generated.mean"],
+     "Average acceleration (second finite difference × fps², norm, mean over joints and frames)."),
+    ("beat_alignment", "beat align (BEAT)", ["speech.generated.pooled.beat_alignment.beat"],
+     "BEAT's beat alignment: mean over audio onsets (librosa's default detection, backtracked "
+     "to the preceding RMS minimum) of exp(−d²/2σ²) to the nearest motion beat (local minimum "
+     "of the smoothed arm speed), σ = 0.3 s; mean over the files."),
+    ("beat_alignment_bailando", "beat align (Bailando)", ["speech.generated.pooled.beat_alignment.bailando"],
+     "Bailando's score as its code computes it: the same over raw onsets with σ = 0.05 s."),
+    ("l1div", "L1div (cm)", ["diversity.generated.pooled"],
+     "Diversity: BEAT's L1div, the mean over frames of the L1 distance (45 coordinates) from the "
+     "take's mean pose."),
+    ("join_smoothness", "join smoothness", ["smoothness.generated.mean_ratio"],
+     "Mean acceleration on the frames at step joins (every 32 frames at 60 fps) over the mean "
+     "within steps (1 = joins as smooth as the rest)."),
+    ("audio_app", "audio appropriateness (control)", ["speech.generated.pooled.audio_appropriateness.share"],
+     "Synthetic speaker: the share of rule beats with a generated arm-speed peak within ±150 ms "
+     "(peaks: local maxima of the speed smoothed with σ = 2/60 s, prominence ≥ 3 cm/s); in "
+     "brackets the same share for 100 sets of random beat times (ChaCha8, seed 5), the "
+     "time-shuffled control. Counts pooled over the held-out takes."),
+    ("audio_above", "audio above control", ["speech.generated.pooled.audio_appropriateness.above_control"],
+     "Audio appropriateness less its shuffled control: how far the motion's peaks follow the "
+     "beats beyond what its peak rate alone gives."),
+    ("text_app", "text appropriateness", ["speech.generated.pooled.text_appropriateness.gesture_share"],
+     "Synthetic speaker: the share of keyword events in the speech's rules whose step played a "
+     "database segment (of a source take) overlapping a keyword gesture of the same kind "
+     "(stroke start to hold end); chance (a random database segment): see the JSON's "
+     "`chance_share`."),
 ]
-CONTROL_PATHS = ["audio_appropriateness.control", "audio_appropriateness.shuffled",
-                 "audio_appropriateness.control_share", "audio_appropriateness_control"]
-NATURAL_PATHS = {"jerk": ["jerk.natural"], "acceleration": ["acceleration.natural", "acc.natural"],
-                 "beat_alignment": ["beat_alignment.natural"], "l1div": ["l1div.natural", "diversity.natural"]}
+CONTROL_PATHS = ["speech.generated.pooled.audio_appropriateness.control_share"]
+NATURAL_PATHS = {"jerk": ["average_jerk.natural.mean"],
+                 "acceleration": ["average_acceleration.natural.mean"],
+                 "beat_alignment": ["speech.natural.pooled.beat_alignment.beat"],
+                 "beat_alignment_bailando": ["speech.natural.pooled.beat_alignment.bailando"],
+                 "l1div": ["diversity.natural.pooled"],
+                 "join_smoothness": ["smoothness.natural.mean_ratio"],
+                 "audio_app": ["speech.natural.pooled.audio_appropriateness.share"],
+                 "audio_above": ["speech.natural.pooled.audio_appropriateness.above_control"]}
 VALUE_KEYS = ("value", "total", "generated", "mean")
 
 
@@ -231,7 +240,7 @@ def git_commit(repo: Path) -> str:
 
 
 def table(evals: dict[str, dict], rules: bool) -> tuple[list[str], dict[str, set]]:
-    cols = [m for m in METRICS if rules or m[0] not in ("audio_app", "text_app")]
+    cols = [m for m in METRICS if rules or m[0] not in ("audio_app", "audio_above", "text_app")]
     used: dict[str, set] = {m[0]: set() for m in cols}
     lines = ["| condition | " + " | ".join(m[1] for m in cols) + " |",
              "|---|" + "---:|" * len(cols)]

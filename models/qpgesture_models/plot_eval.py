@@ -65,7 +65,8 @@ def load_speed_hist(path) -> dict[str, dict]:
     d = json.loads(Path(path).read_text())
     if not isinstance(d, dict):
         raise PlotInputError(f"{path}: expected a JSON object")
-    default_bw = d.get("bin_width")
+    # `qpgesture eval --plots` names it `bin_width_cm_s`.
+    default_bw = d.get("bin_width", d.get("bin_width_cm_s"))
     joints = d.get("joints", d)
     if isinstance(joints, list):
         items = [(str(j.get("joint", j.get("name", i))), j) for i, j in enumerate(joints)]

@@ -150,16 +150,20 @@ def _report_module():
 
 
 def fake_eval(fgd: str, app: str) -> str:
-    """A made-up eval JSON as text, numbers written as the table must repeat them."""
-    return ('{"parameters": {"fgd": {"window": 64, "stride": 8}}, "metrics": {'
-            f'"fgd": {{"feature": {fgd}, "raw": 1234.5}}, '
-            '"hellinger": {"total": 0.125, "per_joint": {"Head": 0.1}, "bin_width": 5.0}, '
-            '"jerk": {"natural": 3.0e2, "generated": 412.75}, '
-            '"acceleration": {"natural": 10.0, "generated": 11.5}, '
-            '"beat_alignment": {"generated": 0.21}, "l1div": {"generated": 7}, '
-            '"join_smoothness": {"ratio": 1.05}, '
-            f'"audio_appropriateness": {{"value": {app}, "control": 0.3}}, '
-            '"text_appropriateness": {"value": 0.6}}}')
+    """A made-up eval JSON (the layout of `qpgesture eval --json`) as text, numbers written as
+    the table must repeat them."""
+    return ('{"fgd_feature": {"status": "computed", '
+            f'"distance": {fgd}, "params": {{"window": 64, "stride": 8}}}}, '
+            '"fgd_raw": {"distance": 1234.5}, '
+            '"hellinger": {"total": 0.125, "bin_width_cm_s": 1.0}, '
+            '"average_jerk": {"natural": {"mean": 3.0e2}, "generated": {"mean": 412.75}}, '
+            '"average_acceleration": {"natural": {"mean": 10.0}, "generated": {"mean": 11.5}}, '
+            '"diversity": {"generated": {"pooled": 7}}, '
+            '"smoothness": {"generated": {"mean_ratio": 1.05}}, '
+            '"speech": {"generated": {"pooled": {'
+            '"beat_alignment": {"beat": 0.21, "bailando": 0.11}, '
+            f'"audio_appropriateness": {{"share": {app}, "control_share": 0.3, "above_control": 0.5125}}, '
+            '"text_appropriateness": {"gesture_share": 0.6}}}}}')
 
 
 def test_report_copies_the_numbers_exactly(tmp_path):
@@ -178,14 +182,14 @@ def test_report_copies_the_numbers_exactly(tmp_path):
     synth_part = text.split("## Synthetic speaker")[1].split("## Real speech")[0]
     rows = {ln.split(" | ")[0].lstrip("| "): ln for ln in synth_part.splitlines() if ln.startswith("| ")}
     # the literals of the JSON, not re-rounded floats: "2.50" stays "2.50", 3.0e2 stays "3.0e2"
-    assert "| 2.50 | 1234.5 | 0.125 | 412.75 | 11.5 | 0.21 | 7 | 1.05 | 0.8125 (0.3) | 0.6 |" in rows["full system"]
+    assert "| 2.50 | 1234.5 | 0.125 | 412.75 | 11.5 | 0.21 | 0.11 | 7 | 1.05 | 0.8125 (0.3) | 0.5125 | 0.6 |" in rows["full system"]
     assert "| 9.000001 |" in rows["mismatched baseline"]
     assert "| 3.0e2 | 10.0 |" in rows["natural (held out)"]
     assert "not run" in rows["without audio"]
     # the real-speech table has no appropriateness columns
     real_part = text.split("## Real speech")[1].split("## Definitions")[0]
     assert "appropriateness" not in real_part and "| 17.1 |" in real_part
-    assert "`metrics.fgd.feature`" in text and '"window": 64' in text
+    assert "`fgd_feature.distance`" in text and '"window": 64' in text
     assert (tmp_path / "docs" / "eval" / "codes_timeline.png").exists()
     assert "](eval/codes_timeline.png)" in text
     assert "| synthetic corpus | 11.0 |" in text  # the last timing of a rerun stage
