@@ -418,27 +418,29 @@ class Report:
         self.w()
 
     def batching(self):
-        nb = self.out / "nobatch"
-        if not nb.is_dir():
+        bt = self.out / "batched"
+        if not bt.is_dir():
             return
         clk = int((self.out / "loadtest" / "clk_tck.txt").read_text().strip())
-        metrics = (self.out / "server" / "metrics_end.txt").read_text()
+        metrics = (bt / "metrics_end.txt").read_text() if (bt / "metrics_end.txt").is_file() else ""
         count = prom_value(metrics, "qpgesture_text_batch_sentences_count")
         total = prom_value(metrics, "qpgesture_text_batch_sentences_sum")
         self.w("## Text encoder batching across streams")
         self.w()
-        self.w("The same load on a second server with `--text-batch 0` (each step embeds its own")
-        self.w("sentence on the compute pool) against the runs above (batching on, the default). The")
-        self.w("codes are the same either way (tested); only the cost moves.")
+        self.w("The same load on a second server with `--text-batch 32` (sentences batched across")
+        self.w("streams, the encoder in its batch-invariant mode: padded to 8 tokens, a lone sentence")
+        self.w("run as a batch of two) against the runs above (the default, `--text-batch 0`: each step")
+        self.w("embeds its own sentence). Either way a stream's codes are exact (tested), against")
+        self.w("`generate --batch-invariant-text` and `generate` respectively; only the cost moves.")
         if count:
-            self.w(f"Over all the runs above the batched server ran the text encoder {count:,.0f} times for")
+            self.w(f"Over its runs the batching server ran the text encoder {count:,.0f} times for")
             self.w(f"{total:,.0f} distinct sentences ({total / count:.2f} per run).")
         self.w()
         self.w("| streams | batching | load before | step compute p50 / p99 ms | lag p50 / p99 ms | steps/s | server CPU | errors |")
         self.w("|---:|---|---|---|---|---:|---:|---|")
-        ns = sorted(int(p.stem[1:]) for p in nb.glob("n*.json"))
+        ns = sorted(int(p.stem[1:]) for p in bt.glob("n*.json"))
         for n in ns:
-            for label, folder, part in (("on", self.out / "loadtest", f"loadtest {n}"), ("off", nb, f"nobatch {n}")):
+            for label, folder, part in (("off", self.out / "loadtest", f"loadtest {n}"), ("on", bt, f"batched {n}")):
                 if not (folder / f"n{n}.json").is_file():
                     continue
                 r = read_json(folder / f"n{n}.json")
@@ -453,7 +455,7 @@ class Report:
         self.w()
         self.w("Commands:")
         self.w()
-        self.cmds("server nobatch", *[f"nobatch {n}" for n in ns])
+        self.cmds("server batched", *[f"batched {n}" for n in ns])
         self.w()
 
     def footer(self):

@@ -15,7 +15,7 @@
 #    (/proc/PID/status) beside the file's size and /v1/info; then `qpgesture loadtest` with
 #    1, 10, 50, 100 and 200 real-time streams (20 s each, words as their start passes, as in
 #    docs/LOADTEST.md), the server's RSS sampled during each run and its CPU time; then a second
-#    server with the text encoder's cross-stream batching off (--text-batch 0) at 100 and 200
+#    server with the text encoder batched across streams (--text-batch 32) at 100 and 200
 #    streams, for the comparison.
 # 5. bench/performance_report.py turns the raw outputs in OUT_DIR into docs/PERFORMANCE.md.
 #
@@ -41,10 +41,10 @@ done
 
 if [ "$quick" = 1 ]; then
   hours=(0.02 0.05); steps=100; py_sizes=(0.05); py_steps=1; plain_at=0.05
-  corpus_minutes=0.25; streams=(1 2); nobatch_streams=(2); stream_seconds=4; warmup_seconds=2
+  corpus_minutes=0.25; streams=(1 2); batched_streams=(2); stream_seconds=4; warmup_seconds=2
 else
   hours=(0.25 1 4 16); steps=2000; py_sizes=(0.25 4); py_steps=2; plain_at=4
-  corpus_minutes=10; streams=(1 10 50 100 200); nobatch_streams=(100 200); stream_seconds=20; warmup_seconds=5
+  corpus_minutes=10; streams=(1 10 50 100 200); batched_streams=(100 200); stream_seconds=20; warmup_seconds=5
 fi
 py=${PYTHON:-models/.venv/bin/python}
 bin=target/release/qpgesture
@@ -67,6 +67,8 @@ run() {
   fi
   "$@"
 }
+# minus A B: A − B with a leading zero (valid JSON; bc prints ".5").
+minus() { awk -v a="$1" -v b="$2" 'BEGIN { printf "%.6f", a - b }'; }
 # load PART WHEN: the load average (1, 5, 15 min) and the time.
 load() { printf '%s\t%s\t%s\t%s\n' "$1" "$2" "$(date -u +%H:%M:%S)" "$(cut -d' ' -f1-3 /proc/loadavg)" >>"$out/load.txt"; }
 # timed FILE CMD...: CMD under /usr/bin/time, wall/user/sys/peak RSS as JSON in FILE.
@@ -163,7 +165,7 @@ until curl -sf "http://$http/readyz" >/dev/null; do
   kill -0 "$srv" 2>/dev/null || { echo "the server exited; see $out/server/server.err" >&2; exit 1; }
   sleep 0.1
 done
-echo "{\"ready_s\": $(echo "$(date +%s.%N) - $t0" | bc)}" >"$out/server/ready.json"
+echo "{\"ready_s\": $(minus "$(date +%s.%N)" "$t0")}" >"$out/server/ready.json"
 sleep 1
 mem() { grep -E '^(VmRSS|VmHWM|RssAnon|RssFile|RssShmem):' "/proc/$srv/status" | tr -s ' ' | tr '\n' ' '; echo; }
 cpu() { awk '{print $14 + $15}' "/proc/$srv/stat"; }
@@ -192,7 +194,7 @@ for n in "${streams[@]}"; do
   t1=$(date +%s.%N)
   kill "$sampler" 2>/dev/null || true
   wait "$sampler" 2>/dev/null || true
-  echo "{\"server_cpu_ticks\": $((c1 - c0)), \"wall_s\": $(echo "$t1 - $t0" | bc)}" >"$out/loadtest/server_cpu_$n.json"
+  echo "{\"server_cpu_ticks\": $((c1 - c0)), \"wall_s\": $(minus "$t1" "$t0")}" >"$out/loadtest/server_cpu_$n.json"
   mem >"$out/loadtest/mem_after_$n.txt"
   load "loadtest $n" after
   jq -c '{streams, steps_per_second, step_compute_ms, lag_ms, errors}' "$out/loadtest/n$n.json"
@@ -203,32 +205,33 @@ kill -TERM "$srv"
 wait "$srv" || true
 trap 'rm -rf "$work"' EXIT
 
-echo "==> 4b. the same load with the text encoder's cross-stream batching off (--text-batch 0)"
-mkdir -p "$out/nobatch"
-printf '%s\t%s\n' "server nobatch" "$bin serve --grpc-addr $grpc --http-addr $http --db default=$db_file --models models/default --text-batch 0" >>"$out/commands.txt"
-"$bin" serve --grpc-addr "$grpc" --http-addr "$http" --db "default=$db_file" --models models/default --text-batch 0 \
-  >"$out/nobatch/server.out" 2>"$out/nobatch/server.err" &
+echo "==> 4b. the same load with the text encoder batched across streams (--text-batch 32)"
+mkdir -p "$out/batched"
+printf '%s\t%s\n' "server batched" "$bin serve --grpc-addr $grpc --http-addr $http --db default=$db_file --models models/default --text-batch 32" >>"$out/commands.txt"
+"$bin" serve --grpc-addr "$grpc" --http-addr "$http" --db "default=$db_file" --models models/default --text-batch 32 \
+  >"$out/batched/server.out" 2>"$out/batched/server.err" &
 srv=$!
 trap 'kill -TERM $srv 2>/dev/null; wait $srv 2>/dev/null; rm -rf "$work"' EXIT
 until curl -sf "http://$http/readyz" >/dev/null; do
-  kill -0 "$srv" 2>/dev/null || { echo "the server exited; see $out/nobatch/server.err" >&2; exit 1; }
+  kill -0 "$srv" 2>/dev/null || { echo "the server exited; see $out/batched/server.err" >&2; exit 1; }
   sleep 0.1
 done
 "$bin" loadtest --grpc "http://$grpc" --audio "$wav" --words "$words" --streams 1 --seconds "$warmup_seconds" \
   --json >/dev/null 2>&1
-for n in "${nobatch_streams[@]}"; do
-  load "nobatch $n" before
+for n in "${batched_streams[@]}"; do
+  load "batched $n" before
   c0=$(cpu)
   t0=$(date +%s.%N)
-  run "nobatch $n" "$bin" loadtest --grpc "http://$grpc" --audio "$wav" --words "$words" --streams "$n" \
-    --seconds "$stream_seconds" --json >"$out/nobatch/n$n.json" 2>"$out/nobatch/n$n.err"
+  run "batched $n" "$bin" loadtest --grpc "http://$grpc" --audio "$wav" --words "$words" --streams "$n" \
+    --seconds "$stream_seconds" --json >"$out/batched/n$n.json" 2>"$out/batched/n$n.err"
   c1=$(cpu)
   t1=$(date +%s.%N)
-  echo "{\"server_cpu_ticks\": $((c1 - c0)), \"wall_s\": $(echo "$t1 - $t0" | bc)}" >"$out/nobatch/server_cpu_$n.json"
-  load "nobatch $n" after
-  jq -c '{streams, steps_per_second, step_compute_ms, lag_ms, errors}' "$out/nobatch/n$n.json"
+  echo "{\"server_cpu_ticks\": $((c1 - c0)), \"wall_s\": $(minus "$t1" "$t0")}" >"$out/batched/server_cpu_$n.json"
+  load "batched $n" after
+  jq -c '{streams, steps_per_second, step_compute_ms, lag_ms, errors}' "$out/batched/n$n.json"
   sleep 2
 done
+curl -sf "http://$http/metrics" >"$out/batched/metrics_end.txt" || true
 kill -TERM "$srv"
 wait "$srv" || true
 trap 'rm -rf "$work"' EXIT

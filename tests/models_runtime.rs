@@ -267,14 +267,16 @@ fn real_text_encoder_matches_sentence_transformers() {
     );
 }
 
-/// The property cross-stream text batching rests on: with the real encoder, a sentence's
-/// embedding is the same bit for bit alone and in any batch, whatever the other sentences, their
-/// number, their lengths and its place among them.
+/// The property cross-stream text batching rests on: with the real encoder in its batch-invariant
+/// mode, a sentence's embedding is the same bit for bit alone and in any batch, whatever the
+/// other sentences, their number, their lengths and its place among them; and it stays within
+/// the last bits of the plain mode's.
 #[test]
-fn real_text_encoder_gives_a_sentence_the_same_bits_in_every_batch() {
+fn real_batch_invariant_text_encoder_gives_a_sentence_the_same_bits_in_every_batch() {
     let Some(te) = real_text_encoder() else {
         return;
     };
+    let te = te.batch_invariant();
     let vocabulary: Vec<&str> = "i you we they think big small no yes here there is are the a \
         market house went home show me other way round please what about it really very red left \
         side over and then all after long day at work hand know this that right so do"

@@ -161,8 +161,21 @@ fn healthy_requests(bytes: &[u8], words: &[Word], seed: u64) -> Vec<pb::StreamRe
 }
 
 fn offline_codes(wav: &Path, words: &[Word], seed: u64) -> (Vec<Vec<u32>>, usize) {
+    offline_codes_with(wav, words, seed, false)
+}
+
+/// `generate`'s codes and frame count; `batch_invariant`: as `--batch-invariant-text`.
+fn offline_codes_with(
+    wav: &Path,
+    words: &[Word],
+    seed: u64,
+    batch_invariant: bool,
+) -> (Vec<Vec<u32>>, usize) {
     let db = Database::open(default_path()).expect("db");
-    let models = ModelSet::load(default_dir(), &SessionConfig::default()).expect("models");
+    let mut models = ModelSet::load(default_dir(), &SessionConfig::default()).expect("models");
+    if batch_invariant {
+        models.text = models.text.batch_invariant();
+    }
     let (samples, info) = read_wav(wav).expect("wav");
     let speech = Speech {
         samples,
@@ -280,21 +293,21 @@ async fn a_stream_in_100_ms_chunks_gets_every_step_with_the_codes_of_generate() 
     );
 }
 
-/// Streams running together share the text encoder's batches, and batched or not (with
-/// `--text-batch 0`) every stream still gets `generate`'s codes.
+/// With `--text-batch`, streams running together share the text encoder's batches and each
+/// gets the codes of `generate --batch-invariant-text`; without it (the default), `generate`'s.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn concurrent_streams_share_text_batches_and_keep_the_codes_of_generate() {
+async fn concurrent_streams_get_generates_codes_with_and_without_text_batching() {
     if !ready() {
         return;
     }
-    let Prepared {
-        bytes,
-        words,
-        want,
-        frames,
-        ..
-    } = prepared(12.0, 7);
-    for (flags, batched) in [(&[][..], true), (&["--text-batch", "0"][..], false)] {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (wav, words) = take(tmp.path(), 12.0);
+    let (samples, _) = read_wav(&wav).expect("wav");
+    let bytes = s16_bytes(&samples);
+    let streamed_wav = tmp.path().join("streamed.wav");
+    write_s16(&streamed_wav, &bytes);
+    for (flags, batched) in [(&["--text-batch", "32"][..], true), (&[][..], false)] {
+        let (want, frames) = offline_codes_with(&streamed_wav, &words, 7, batched);
         let server = Server::start(flags);
         let streams = (0..4)
             .map(|_| run_stream(&server, healthy_requests(&bytes, &words, 7), Duration::ZERO));
@@ -309,7 +322,7 @@ async fn concurrent_streams_share_text_batches_and_keep_the_codes_of_generate() 
                 "{runs} runs, {sentences} sentences"
             );
         } else {
-            assert_eq!(runs, 0.0, "--text-batch 0 batches nothing");
+            assert_eq!(runs, 0.0, "the default batches nothing");
         }
     }
 }

@@ -24,7 +24,9 @@ async fn waiting_requests_share_a_batch_and_get_their_own_embeddings() {
         );
         return;
     }
-    let encoder = TextEncoder::load(&path, &SessionConfig::default()).unwrap();
+    let encoder = TextEncoder::load(&path, &SessionConfig::default())
+        .unwrap()
+        .batch_invariant();
     let metrics = Arc::new(Metrics::new());
     let batcher = TextBatcher::start("test", encoder.clone(), 32, 64, metrics.clone()).unwrap();
     let sentences: Vec<String> = (0..12)

@@ -44,6 +44,10 @@ pub struct GenerateArgs {
     /// Threads inside each model session.
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
+    /// Embed sentences as a server with `--text-batch` above 0 does (batch-invariant: padded
+    /// to 8 tokens, a lone sentence as a batch of two), to reproduce its codes exactly.
+    #[arg(long)]
+    pub batch_invariant_text: bool,
 }
 
 #[derive(Serialize)]
@@ -77,7 +81,10 @@ pub fn run(args: GenerateArgs) -> Result<ExitCode> {
         intra_threads: args.threads.max(1),
         ..SessionConfig::default()
     };
-    let models = ModelSet::load(args.models.clone().unwrap_or_else(default_dir), &config)?;
+    let mut models = ModelSet::load(args.models.clone().unwrap_or_else(default_dir), &config)?;
+    if args.batch_invariant_text {
+        models.text = models.text.batch_invariant();
+    }
     let (samples, info) = read_wav(&args.audio)?;
     let words = match &args.words {
         Some(path) => read_words(path)?,

@@ -46,9 +46,10 @@ pub struct ServeArgs {
     /// Threads inside each ONNX session.
     #[arg(long, env = "QPGESTURE_INTRA_THREADS", default_value_t = 1)]
     pub intra_threads: usize,
-    /// The most sentences one text encoder run batches across streams (0: no batching; each
-    /// step embeds its own sentence).
-    #[arg(long, env = "QPGESTURE_TEXT_BATCH", default_value_t = 32)]
+    /// The most sentences one text encoder run batches across streams (0: no batching, each
+    /// step embeds its own sentence). Above 0 the encoder runs batch-invariant: codes equal
+    /// `generate --batch-invariant-text`'s instead of `generate`'s.
+    #[arg(long, env = "QPGESTURE_TEXT_BATCH", default_value_t = 0)]
     pub text_batch: usize,
     /// Streams open at once; more are refused (RESOURCE_EXHAUSTED, HTTP 429).
     #[arg(long, env = "QPGESTURE_MAX_STREAMS", default_value_t = Limits::default().max_streams)]

@@ -20,6 +20,10 @@ pub struct TextEncoder {
     params: TextParams,
     /// Feed `token_type_ids` (all zeros for single sentences): the card lists it.
     token_types: bool,
+    /// See [`TextEncoder::batch_invariant`].
+    invariant: bool,
+    /// The tokenizer's padding id, for the batch-invariant padding.
+    pad_id: i64,
 }
 
 impl std::fmt::Debug for TextEncoder {
@@ -45,12 +49,34 @@ impl TextEncoder {
         let path = model.card().dir().join(&params.tokenizer);
         let tokenizer = load_tokenizer(&model.card().label(), &path, params.max_tokens)?;
         let token_types = model.card().card.input("token_type_ids").is_some();
+        let pad_id = tokenizer.get_padding().map_or(0, |p| i64::from(p.pad_id));
         Ok(TextEncoder {
             model: Arc::new(model),
             tokenizer: Arc::new(tokenizer),
             params,
             token_types,
+            invariant: false,
+            pad_id,
         })
+    }
+
+    /// The same encoder giving every sentence the same bits in any batch: rows are padded to a
+    /// multiple of 8 tokens, and a lone sentence runs as a batch of two (itself twice). ONNX
+    /// Runtime's CPU kernels otherwise give a row other bits when its padding's length modulo
+    /// the SIMD width changes, and in a batch of one than in a batch of more (the last bits
+    /// only: up to 6e-8). A server that batches sentences across streams uses this mode, so
+    /// that a stream's codes do not depend on what it was batched with; `generate
+    /// --batch-invariant-text` reproduces them offline. It costs a lone sentence twice the work.
+    /// `tests/models_runtime.rs` checks the property on the real encoder.
+    pub fn batch_invariant(&self) -> TextEncoder {
+        TextEncoder {
+            invariant: true,
+            ..self.clone()
+        }
+    }
+
+    pub fn is_batch_invariant(&self) -> bool {
+        self.invariant
     }
 
     pub fn params(&self) -> &TextParams {
@@ -68,16 +94,11 @@ impl TextEncoder {
     /// Embeddings of a batch of sentences, in order; each has [`dim`](Self::dim) numbers.
     /// Sentences longer than `max_tokens` tokens (special tokens included) are truncated.
     ///
-    /// Rows are padded to a multiple of 8 tokens, and a lone sentence runs as a batch of two
-    /// (itself twice). With both rules ONNX Runtime's CPU kernels give a sentence the same bits
-    /// in every batch, whatever the other rows (without them a row's bits change with the
-    /// padding's length modulo the SIMD width and between batches of one and of more); so
-    /// streams batched across each other give the codes an offline run gives.
-    /// `tests/models_runtime.rs` checks the property on the real encoder.
+    /// See [`TextEncoder::batch_invariant`] for how the batch can matter.
     pub fn embed(&self, sentences: &[&str]) -> Result<Vec<Vec<f32>>> {
         match sentences {
             [] => Ok(Vec::new()),
-            [one] => {
+            [one] if self.invariant => {
                 let mut rows = self.run_batch(&[one, one])?;
                 rows.truncate(1);
                 Ok(rows)
@@ -93,20 +114,28 @@ impl TextEncoder {
             .encode_batch(sentences.to_vec(), true)
             .map_err(|e| Error::invalid(format!("{what}: tokenizer: {e}")))?;
         let b = encodings.len();
-        let l = encodings.iter().map(|e| e.len()).max().unwrap_or(0);
+        let longest = encodings.iter().map(|e| e.len()).max().unwrap_or(0);
+        let l = if self.invariant {
+            longest.div_ceil(PAD_MULTIPLE) * PAD_MULTIPLE
+        } else {
+            longest
+        };
         let mut ids = Vec::with_capacity(b * l);
         let mut mask = Vec::with_capacity(b * l);
         let mut types = Vec::with_capacity(b * l);
         for e in &encodings {
-            if e.len() != l {
+            if e.len() != longest {
                 return Err(Error::Internal(format!(
-                    "{what}: tokenizer padding gave rows of {} and {l} tokens",
+                    "{what}: tokenizer padding gave rows of {} and {longest} tokens",
                     e.len()
                 )));
             }
             ids.extend(e.get_ids().iter().map(|&x| i64::from(x)));
             mask.extend(e.get_attention_mask().iter().map(|&x| i64::from(x)));
             types.extend(e.get_type_ids().iter().map(|&x| i64::from(x)));
+            ids.extend(std::iter::repeat_n(self.pad_id, l - longest));
+            mask.extend(std::iter::repeat_n(0, l - longest));
+            types.extend(std::iter::repeat_n(0, l - longest));
         }
         let mut inputs = vec![
             ("input_ids", Tensor::i64(vec![b, l], ids)?),
@@ -130,11 +159,11 @@ impl TextEncoder {
     }
 }
 
+/// Batch-invariant rows are padded to a multiple of this many tokens.
 const PAD_MULTIPLE: usize = 8;
 
-/// The tokenizer with truncation to `max_tokens` and padding to the longest in each batch,
-/// rounded up to a multiple of [`PAD_MULTIPLE`] (the file's own pad token and id are kept when
-/// it has them).
+/// The tokenizer with truncation to `max_tokens` and padding to the longest in each batch (the
+/// file's own pad token and id are kept when it has them).
 fn load_tokenizer(what: &str, path: &Path, max_tokens: usize) -> Result<Tokenizer> {
     let mut tok = Tokenizer::from_file(path).map_err(|e| {
         Error::mismatch(
@@ -151,14 +180,11 @@ fn load_tokenizer(what: &str, path: &Path, max_tokens: usize) -> Result<Tokenize
     let padding = match tok.get_padding().cloned() {
         Some(p) => PaddingParams {
             strategy: PaddingStrategy::BatchLongest,
-            pad_to_multiple_of: Some(PAD_MULTIPLE),
+            pad_to_multiple_of: None,
             ..p
         },
         None => {
-            let mut p = PaddingParams {
-                pad_to_multiple_of: Some(PAD_MULTIPLE),
-                ..PaddingParams::default()
-            };
+            let mut p = PaddingParams::default();
             if let Some(id) = tok.token_to_id(&p.pad_token) {
                 p.pad_id = id;
             }

@@ -131,7 +131,11 @@ fn load(config: &ServerConfig) -> Result<AppState> {
         let models = match model_sets.get(&dir) {
             Some(m) => m.clone(),
             None => {
-                let m = ModelSet::load(&dir, &session)?;
+                let mut m = ModelSet::load(&dir, &session)?;
+                if config.text_batch > 0 {
+                    // Batched or not, a sentence then gets the same bits (see TextBatcher).
+                    m.text = m.text.batch_invariant();
+                }
                 model_sets.insert(dir.clone(), m.clone());
                 m
             }

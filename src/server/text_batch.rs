@@ -5,8 +5,9 @@
 //! requests are waiting, up to `max_batch` sentences, and runs them through the encoder at once.
 //! Nothing waits for a batch to fill: a request alone runs alone, and under load the requests
 //! that arrive while a batch runs make up the next one, so the batches grow with the load.
-//! Batching changes no result: the encoder gives a sentence the same bits in any batch
-//! ([`crate::models::TextEncoder::embed`]).
+//! Batching changes no result: the server then runs the encoder in its batch-invariant mode
+//! ([`crate::models::TextEncoder::batch_invariant`]), in which a sentence gets the same bits in
+//! any batch, so a stream's codes never depend on what it was batched with.
 
 use super::metrics::Metrics;
 use crate::models::TextEncoder;
@@ -25,7 +26,8 @@ pub struct TextBatcher {
 }
 
 impl TextBatcher {
-    /// Starts the batching thread for `encoder`, with room for `queue` waiting requests.
+    /// Starts the batching thread for `encoder` (batch-invariant, or refused), with room for
+    /// `queue` waiting requests.
     pub fn start(
         name: &str,
         encoder: TextEncoder,
@@ -33,6 +35,11 @@ impl TextBatcher {
         queue: usize,
         metrics: Arc<Metrics>,
     ) -> Result<TextBatcher> {
+        if !encoder.is_batch_invariant() {
+            return Err(Error::Internal(
+                "the text batcher needs the batch-invariant text encoder".into(),
+            ));
+        }
         let (tx, rx) = mpsc::channel(queue.max(1));
         std::thread::Builder::new()
             .name(format!("qpgesture-text-{name}"))
