@@ -370,14 +370,7 @@ fn corpus_positions_writes_each_take_as_its_eval_positions() {
         .chunks(4)
         .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
         .collect();
-    let flat: Vec<f32> = want
-        .positions
-        .iter()
-        .flatten()
-        .flatten()
-        .map(|&x| x as f32)
-        .collect();
-    assert_eq!(got, flat);
+    assert_eq!(got, want.flat_f32());
 }
 
 #[test]

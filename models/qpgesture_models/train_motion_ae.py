@@ -25,7 +25,8 @@ import numpy as np
 from . import cards
 from .motion_ae import (JOINTS, POSE_DIM, MotionAEConfig, MotionAutoencoder, MotionEncoderExport,
                         load_positions, normalisation, windows_for)
-from .training import Timer, load_checkpoint, save_checkpoint, seed_everything, set_threads, write_json
+from .training import (Timer, add_run_args, load_checkpoint, save_checkpoint, seed_everything,
+                       set_threads, write_json)
 
 VERSION = "0.1.0"
 
@@ -36,12 +37,7 @@ def register(sub) -> None:
     p.add_argument("--positions", required=True, help="positions file (qpgesture corpus positions)")
     p.add_argument("--out", required=True, help="output directory (checkpoint.pt, metrics.json)")
     p.add_argument("--epochs", type=int, default=None, help="override the configuration's 60 epochs")
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
-    p.add_argument("--time-limit", type=float, default=None, metavar="MIN",
-                   help="stop after the epoch during which MIN minutes of training have passed")
-    p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
-    p.add_argument("--no-progress", action="store_true", help="disable tqdm progress bars")
+    add_run_args(p)
     p.set_defaults(func=run_train)
     p = sub.add_parser("export-motion-encoder", help="export the motion encoder to ONNX with its card")
     p.add_argument("--checkpoint", required=True)

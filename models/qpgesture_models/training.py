@@ -125,6 +125,11 @@ def add_common_args(p) -> None:
     p.add_argument("--out", required=True, help="output directory (checkpoint.pt, metrics.json)")
     p.add_argument("--config", default="small", help="configuration: small (CPU) or paper")
     p.add_argument("--epochs", type=int, default=None, help="override the configuration's epochs")
+    add_run_args(p)
+
+
+def add_run_args(p) -> None:
+    """The arguments every trainer shares: seed, resuming, the time limit, threads, progress."""
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
     p.add_argument("--time-limit", type=float, default=None, metavar="MIN",

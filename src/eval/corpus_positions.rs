@@ -69,13 +69,7 @@ pub fn export_positions(dir: &Path, out: &Path, fps: f64) -> Result<PositionsSum
         bar.set_message(files.name.clone());
         let take = read_usable(dir, files)?;
         let m = positions(&take.motion, fps).map_err(|e| in_file(e, &files.bvh))?;
-        let data: Vec<f32> = m
-            .positions
-            .iter()
-            .flatten()
-            .flatten()
-            .map(|&x| x as f32)
-            .collect();
+        let data = m.flat_f32();
         frames += m.len();
         metas.push(TakeMeta {
             name: files.name.clone(),

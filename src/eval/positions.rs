@@ -43,6 +43,17 @@ impl EvalMotion {
         self.positions.is_empty()
     }
 
+    /// Frame-major, joint-major x, y, z as f32: the layout of `corpus positions` and the
+    /// motion encoder's input.
+    pub fn flat_f32(&self) -> Vec<f32> {
+        self.positions
+            .iter()
+            .flatten()
+            .flatten()
+            .map(|&x| x as f32)
+            .collect()
+    }
+
     /// Frame `t` as the 45 numbers joint-major (x, y, z per joint), as the motion encoder takes.
     pub fn flat(&self, t: usize) -> [f64; POSITION_DIM] {
         let mut v = [0.0; POSITION_DIM];
