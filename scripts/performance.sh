@@ -155,16 +155,23 @@ grpc="127.0.0.1:$port"
 http="127.0.0.1:$((port + 1))"
 db_file=models/default/synthetic.qpgdb
 load server before
-printf '%s\t%s\n' server "$bin serve --grpc-addr $grpc --http-addr $http --db default=$db_file --models models/default" >>"$out/commands.txt"
-"$bin" serve --grpc-addr "$grpc" --http-addr "$http" --db "default=$db_file" --models models/default \
-  >"$out/server/server.out" 2>"$out/server/server.err" &
-srv=$!
-trap 'kill -TERM $srv 2>/dev/null; wait $srv 2>/dev/null; rm -rf "$work"' EXIT
+# start_server PART DIR [FLAGS...]: a release server on the default database (logged under PART,
+# output in DIR); sets srv and waits until it is ready.
+start_server() {
+  local part=$1 dir=$2
+  shift 2
+  printf '%s\t%s\n' "$part" "$bin serve --grpc-addr $grpc --http-addr $http --db default=$db_file --models models/default${*:+ $*}" >>"$out/commands.txt"
+  "$bin" serve --grpc-addr "$grpc" --http-addr "$http" --db "default=$db_file" --models models/default "$@" \
+    >"$dir/server.out" 2>"$dir/server.err" &
+  srv=$!
+  trap 'kill -TERM $srv 2>/dev/null; wait $srv 2>/dev/null; rm -rf "$work"' EXIT
+  until curl -sf "http://$http/readyz" >/dev/null; do
+    kill -0 "$srv" 2>/dev/null || { echo "the server exited; see $dir/server.err" >&2; exit 1; }
+    sleep 0.1
+  done
+}
 t0=$(date +%s.%N)
-until curl -sf "http://$http/readyz" >/dev/null; do
-  kill -0 "$srv" 2>/dev/null || { echo "the server exited; see $out/server/server.err" >&2; exit 1; }
-  sleep 0.1
-done
+start_server server "$out/server"
 echo "{\"ready_s\": $(minus "$(date +%s.%N)" "$t0")}" >"$out/server/ready.json"
 sleep 1
 mem() { grep -E '^(VmRSS|VmHWM|RssAnon|RssFile|RssShmem):' "/proc/$srv/status" | tr -s ' ' | tr '\n' ' '; echo; }
@@ -207,15 +214,7 @@ trap 'rm -rf "$work"' EXIT
 
 echo "==> 4b. the same load with the text encoder batched across streams (--text-batch 32)"
 mkdir -p "$out/batched"
-printf '%s\t%s\n' "server batched" "$bin serve --grpc-addr $grpc --http-addr $http --db default=$db_file --models models/default --text-batch 32" >>"$out/commands.txt"
-"$bin" serve --grpc-addr "$grpc" --http-addr "$http" --db "default=$db_file" --models models/default --text-batch 32 \
-  >"$out/batched/server.out" 2>"$out/batched/server.err" &
-srv=$!
-trap 'kill -TERM $srv 2>/dev/null; wait $srv 2>/dev/null; rm -rf "$work"' EXIT
-until curl -sf "http://$http/readyz" >/dev/null; do
-  kill -0 "$srv" 2>/dev/null || { echo "the server exited; see $out/batched/server.err" >&2; exit 1; }
-  sleep 0.1
-done
+start_server "server batched" "$out/batched" --text-batch 32
 "$bin" loadtest --grpc "http://$grpc" --audio "$wav" --words "$words" --streams 1 --seconds "$warmup_seconds" \
   --json >/dev/null 2>&1
 for n in "${batched_streams[@]}"; do

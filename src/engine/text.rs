@@ -8,8 +8,8 @@ use std::collections::HashMap;
 const CACHE_LIMIT: usize = 4096;
 
 /// Embeds context sentences one at a time, caching repeats; embeddings made elsewhere (batched
-/// across streams) can be handed in. Either way a sentence gets the same bits, as
-/// [`TextEncoder::embed`] explains.
+/// across streams) can be handed in. Both give a sentence the same bits when the encoder is
+/// batch-invariant ([`TextEncoder::batch_invariant`]), as a batching server's is.
 #[derive(Debug, Clone)]
 pub struct ContextEmbedder {
     encoder: TextEncoder,

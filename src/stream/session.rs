@@ -241,7 +241,7 @@ impl Session {
     /// Sentences of the coming steps whose contexts are settled and not yet embedded, each
     /// handed out once, so that a caller can embed them ahead of time, batched with other
     /// streams' (then [`Session::add_embeddings`]). A step whose sentence was not handed back
-    /// embeds it itself, with the same result.
+    /// embeds it itself, with the same result when the encoder is batch-invariant.
     pub fn contexts_to_embed(&mut self) -> Vec<String> {
         if !self.settings.controls.ablation.text {
             return Vec::new();
