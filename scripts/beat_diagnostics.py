@@ -129,7 +129,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         rows = [("natural", {t: test / f"{t}.bvh" for t in takes})]
-        rows += [(c, {t: syn / "generated" / c / f"{t}.bvh" for t in takes}) for c in CONDITIONS]
+        rows += [(c, {t: syn / "generated" / c / f"{t}.bvh" for t in takes}) for c in CONDITIONS
+                 if (syn / "generated" / c).is_dir()]
         for cond, bvhs in rows:
             speeds = arm_speeds(Path(cond), bvhs, test, tmp)
             a, ac = motion_level(speeds, test, False)

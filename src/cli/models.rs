@@ -1,8 +1,11 @@
 //! `qpgesture models check [DIR]`: load each model of a directory and re-run the probe of its card.
 
+use crate::engine;
 use crate::models::check::{check_dir, DirCheck, ModelCheck, Outcome};
 use crate::models::set::producer;
-use crate::models::{default_dir, GraphOptimization, SessionConfig};
+use crate::models::{default_dir, GraphOptimization, SessionConfig, VqvaeDecoder, VqvaeEncoder};
+use crate::motion::bvh;
+use crate::Error;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -23,6 +26,26 @@ pub enum ModelsCommand {
         #[arg(long, default_value_t = 1)]
         threads: usize,
     },
+    /// Encode BVH takes with the gesture VQ-VAE and decode their codes back (chunk by chunk, as
+    /// a stream is decoded): the motion every generated take is made of, at its most faithful.
+    /// Compare the output with the input with `qpgesture eval`.
+    Reconstruct(ReconstructArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct ReconstructArgs {
+    /// The BVH takes (any rate; resampled to 60 fps).
+    #[arg(required = true)]
+    pub takes: Vec<PathBuf>,
+    /// The folder to write `NAME.bvh` (60 fps, the take's skeleton) and `NAME.codes.json` into.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Models directory (default: QPGESTURE_MODELS, else the repository's models/default).
+    #[arg(long)]
+    pub models: Option<PathBuf>,
+    /// Codes of look-ahead the decoder waits for, as in `generate`.
+    #[arg(long, default_value_t = crate::engine::DEFAULT_LOOKAHEAD_CODES)]
+    pub lookahead_codes: usize,
 }
 
 pub fn run(args: ModelsArgs) -> crate::Result<ExitCode> {
@@ -42,7 +65,41 @@ pub fn run(args: ModelsArgs) -> crate::Result<ExitCode> {
                 ExitCode::FAILURE
             })
         }
+        ModelsCommand::Reconstruct(args) => reconstruct(args),
     }
+}
+
+fn reconstruct(args: ReconstructArgs) -> crate::Result<ExitCode> {
+    let dir = args.models.unwrap_or_else(default_dir);
+    let config = SessionConfig::default();
+    let encoder = VqvaeEncoder::load(dir.join("vqvae_encoder.json"), &config)?;
+    let decoder = VqvaeDecoder::load(dir.join("vqvae_decoder.json"), &config)?;
+    std::fs::create_dir_all(&args.out).map_err(|e| Error::io(&args.out, e))?;
+    for take in &args.takes {
+        let name = take
+            .file_stem()
+            .ok_or_else(|| Error::invalid(format!("{}: not a file name", take.display())))?;
+        let (motion, _) = bvh::read(take)?;
+        let r = engine::reconstruct(&encoder, &decoder, &motion, args.lookahead_codes)?;
+        let bvh_path = args.out.join(name).with_extension("bvh");
+        bvh::write(&r.motion, &bvh_path)?;
+        let codes_path = args
+            .out
+            .join(format!("{}.codes.json", name.to_string_lossy()));
+        let json = serde_json::json!({ "take": take.display().to_string(), "codes": r.codes });
+        std::fs::write(&codes_path, json.to_string()).map_err(|e| Error::io(&codes_path, e))?;
+        println!(
+            "wrote {}: {} frames, {} codes ({} distinct)",
+            bvh_path.display(),
+            r.motion.frames.len(),
+            r.codes.len(),
+            r.codes
+                .iter()
+                .collect::<std::collections::BTreeSet<_>>()
+                .len()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 /// The report as printed: one line per model, then what is missing, then a verdict.

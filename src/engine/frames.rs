@@ -4,8 +4,12 @@
 //! (`context_codes` each way, FORMATS.md). Decoding a whole sequence at once would make a
 //! stream's frames wait for its end, so frames are decoded in chunks of one step (4 codes):
 //! chunk `j` is decoded with up to `context_codes` codes before it and `lookahead_codes` codes
-//! after it, and only its own 32 frames are kept. The preceding codes make the join with the
-//! previous chunk smooth; the look-ahead lets the end of a chunk see where the motion goes next.
+//! after it, and only its own 32 frames are kept. The preceding codes carry the motion across the
+//! join with the previous chunk; the look-ahead lets the end of a chunk see where the motion goes
+//! next. Two decodes with different context still disagree a little where they meet, which shows
+//! as a jolt at every join (join smoothness 3.8 on a take's own codes, docs/EVALUATION.md), so a
+//! chunk's first [`JOIN_CROSSFADE_FRAMES`] frames are cross-faded from the previous decode's
+//! look-ahead frames, which cover the same codes.
 //! A chunk is decoded as soon as its look-ahead has arrived (or the codes have ended), and its
 //! input depends only on the code sequence, so offline generation and a stream give the same
 //! frames.
@@ -16,6 +20,9 @@ use crate::Result;
 
 /// The default look-ahead: one step.
 pub const DEFAULT_LOOKAHEAD_CODES: usize = STEP_CODES;
+
+/// Frames over which a chunk fades in from the previous decode (at most its look-ahead frames).
+pub const JOIN_CROSSFADE_FRAMES: usize = 16;
 
 #[derive(Debug, Clone)]
 pub struct FrameDecoder {
@@ -28,6 +35,9 @@ pub struct FrameDecoder {
     /// The next chunk to decode.
     next_chunk: usize,
     ended: bool,
+    /// The previous decode's frames past its chunk: how that decode continued
+    /// into the chunk that comes next (at most [`JOIN_CROSSFADE_FRAMES`]).
+    ahead: Vec<Frame>,
 }
 
 impl FrameDecoder {
@@ -41,6 +51,7 @@ impl FrameDecoder {
             offset: 0,
             next_chunk: 0,
             ended: false,
+            ahead: Vec::new(),
         }
     }
 
@@ -83,7 +94,11 @@ impl FrameDecoder {
             let frames = self.decoder.decode(input)?;
             let per_code = self.decoder.params().downsample;
             let from = (start - left) * per_code;
-            out.extend_from_slice(&frames[from..from + (end - start) * per_code]);
+            let to = from + (end - start) * per_code;
+            let mut chunk = frames[from..to].to_vec();
+            crossfade(&self.ahead, &mut chunk);
+            self.ahead = frames[to..frames.len().min(to + JOIN_CROSSFADE_FRAMES)].to_vec();
+            out.extend_from_slice(&chunk);
             self.next_chunk += 1;
             self.forget();
         }
@@ -97,5 +112,44 @@ impl FrameDecoder {
             self.codes.drain(..needed - self.offset);
             self.offset = needed;
         }
+    }
+}
+
+/// Fades a chunk in from `ahead`, the previous decode's version of its first frames: frame `i`
+/// is `(1 − w)·ahead[i] + w·chunk[i]` with `w` rising smoothly from near 0 to near 1 over
+/// `ahead.len()` frames, so that neither decode's edge shows at the join.
+fn crossfade(ahead: &[Frame], chunk: &mut [Frame]) {
+    let n = ahead.len() as f32 + 1.0;
+    for (i, (frame, before)) in chunk.iter_mut().zip(ahead).enumerate() {
+        let t = (i as f32 + 1.0) / n;
+        let w = t * t * (3.0 - 2.0 * t);
+        for (x, &b) in frame.iter_mut().zip(before) {
+            *x = (1.0 - w) * b + w * *x;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_crossfade_starts_near_the_previous_decode_and_ends_on_the_chunk() {
+        let ahead = vec![[1.0f32; crate::motion::FRAME_DIM]; 4];
+        let mut chunk = vec![[0.0f32; crate::motion::FRAME_DIM]; 6];
+        crossfade(&ahead, &mut chunk);
+        // w = smoothstep(i + 1 / 5): 0.104, 0.352, 0.648, 0.896; frames past `ahead` untouched.
+        let expect = [0.896f32, 0.648, 0.352, 0.104, 0.0, 0.0];
+        for (frame, e) in chunk.iter().zip(expect) {
+            assert!((frame[0] - e).abs() < 1e-6, "{} vs {e}", frame[0]);
+            assert!(frame.iter().all(|&x| x == frame[0]));
+        }
+    }
+
+    #[test]
+    fn nothing_ahead_leaves_the_chunk_as_decoded() {
+        let mut chunk = vec![[0.5f32; crate::motion::FRAME_DIM]; 3];
+        crossfade(&[], &mut chunk);
+        assert!(chunk.iter().flatten().all(|&x| x == 0.5));
     }
 }

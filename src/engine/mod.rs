@@ -7,6 +7,7 @@
 //! - [`motion`]: frames to a BVH motion on the database's skeleton.
 //! - [`offline`]: a whole utterance through all of the above (`qpgesture generate`).
 //! - [`record`]: the codes JSON.
+//! - [`reconstruct`]: a take through the VQ-VAE and back (the decoding ceiling).
 //!
 //! Offline generation and a stream use the same parts in the same order, so for the same audio,
 //! words and seed they give the same codes and frames.
@@ -16,13 +17,15 @@ pub mod generator;
 pub mod motion;
 pub mod offline;
 pub mod plan;
+pub mod reconstruct;
 pub mod record;
 pub mod text;
 
-pub use frames::{FrameDecoder, DEFAULT_LOOKAHEAD_CODES};
+pub use frames::{FrameDecoder, DEFAULT_LOOKAHEAD_CODES, JOIN_CROSSFADE_FRAMES};
 pub use generator::{Generator, StepRecord};
 pub use motion::{destandardize, motion_of};
 pub use offline::{generate, Generation, OfflineConfig, Speech};
 pub use plan::{frames_for, PlanConfig, PlannedStep, StepPlanner};
+pub use reconstruct::{reconstruct, Reconstruction};
 pub use record::StepJson;
 pub use text::{unit, ContextEmbedder};
