@@ -3,14 +3,15 @@
 #
 #   scripts/ablation.sh [OUT_DIR]          (default: out/ablation, ignored by git)
 #
-# Synthetic speaker: 28 one-minute takes of seed 1 (take i depends only on (seed, i), so takes
-# 0..23 are the default corpus; 24..27 are held out), a database of the 24 training takes built as
+# Synthetic speaker: 32 one-minute takes of seed 1 (take i depends only on (seed, i), so takes
+# 0..23 are the default corpus; 24..31 are held out), a database of the 24 training takes built as
 # scripts/setup.sh builds the default one (default models, --mirror --audio-features), gestures
-# for each held-out take under six conditions, `qpgesture eval` per condition.
+# for each held-out take under six conditions, the held-out takes through the VQ-VAE and back
+# (`models reconstruct`, the decoding ceiling), `qpgesture eval` per condition.
 # Real speech (when ../shared/data/beat is present): scripts/own_speaker.sh trains the models on
 # the BEAT take with its last 15 s held out; its database holds the whole take, so a second one
 # is built from the take cut before its last 15 s (scripts/cut_take.py), and the last 15 s are
-# the test input. Same six conditions, eval on those 15 s.
+# the test input. Same six conditions and the reconstruction, eval on those 15 s.
 # Then the plots (models/qpgesture_models/plot_eval.py) and scripts/ablation_report.py, which
 # writes docs/EVALUATION.md and docs/eval/*.png from the eval JSONs.
 #
@@ -32,7 +33,7 @@ conditions=(full no_audio no_text no_phase cosine mismatched)
 declare -A cond_flags=([full]="" [no_audio]="--no-audio" [no_text]="--no-text" [no_phase]="--no-phase"
                        [cosine]="--audio-metric cosine" [mismatched]="--mismatched")
 n_train=24
-n_test=4
+n_test=8
 
 die() { printf '\nablation: %s\n' "$*" >&2; exit 1; }
 banner() { printf '\n==> %s\n' "$*"; }
@@ -77,20 +78,40 @@ generate_all() {
   done
 }
 
+# reconstruct_all MODELS TEST_DIR GEN_DIR TAKES...: the natural takes through the VQ-VAE and back
+# (`models reconstruct`), the ceiling of what decoding matched codes can keep.
+reconstruct_all() {
+  local models="$1" test_dir="$2" gen="$3"; shift 3
+  local t
+  mkdir -p "$gen/reconstruction"
+  for t in "$@"; do
+    [ -f "$gen/reconstruction/$t.bvh" ] && continue
+    rm -rf "$gen/reconstruction.tmp"
+    "$bin" models reconstruct "$test_dir/$t.bvh" --models "$models" --out "$gen/reconstruction.tmp"
+    mv "$gen/reconstruction.tmp/$t.codes.json" "$gen/reconstruction/$t.codes.json"
+    mv "$gen/reconstruction.tmp/$t.bvh" "$gen/reconstruction/$t.bvh"
+  done
+  rm -rf "$gen/reconstruction.tmp"
+}
+
 # eval_all DB TRAIN_DIR TEST_DIR GEN_DIR EVAL_DIR WITH_RULES TAKES...
 eval_all() {
   local db="$1" train="$2" test_dir="$3" gen="$4" ev="$5" rules="$6"; shift 6
   local c t nat=() gen_bvh=() wav=() rl=() codes=()
   mkdir -p "$ev"
   for t in "$@"; do nat+=("$test_dir/$t.bvh"); wav+=("$test_dir/$t.wav"); rl+=("$test_dir/$t.rules.json"); done
-  for c in "${conditions[@]}"; do
+  for c in reconstruction "${conditions[@]}"; do
     [ -f "$ev/$c.json" ] && continue
     gen_bvh=() codes=()
     for t in "$@"; do gen_bvh+=("$gen/$c/$t.bvh"); codes+=("$gen/$c/$t.codes.json"); done
     local extra=()
     # The rules (synthetic speaker only) give audio appropriateness; with the codes, the
     # database and its source takes also text appropriateness.
-    [ "$rules" = 1 ] && extra+=(--rules "${rl[@]}" --codes "${codes[@]}" --db "$db" --corpus "$train")
+    # (A reconstruction plays no database segment: no text appropriateness.)
+    if [ "$rules" = 1 ]; then
+      extra+=(--rules "${rl[@]}")
+      [ "$c" = reconstruction ] || extra+=(--codes "${codes[@]}" --db "$db" --corpus "$train")
+    fi
     rm -rf "$ev/$c.plots.tmp"
     "$bin" eval --natural "${nat[@]}" --generated "${gen_bvh[@]}" --audio "${wav[@]}" "${extra[@]}" \
       --json "$ev/$c.tmp.json" --plots "$ev/$c.plots.tmp"
@@ -109,15 +130,15 @@ for i in $(seq "$n_train" $((n_train + n_test - 1))); do test_takes+=("$(printf 
 
 do_synth() {
   rm -rf "$syn/corpus.tmp" "$test_dir"
-  "$bin" synth-corpus --out "$syn/corpus.tmp" --seed 1 --minutes 28 --takes 28
+  "$bin" synth-corpus --out "$syn/corpus.tmp" --seed 1 --minutes $((n_train + n_test)) --takes $((n_train + n_test))
   mkdir -p "$test_dir"
   for t in "${test_takes[@]}"; do mv "$syn/corpus.tmp/$t".* "$test_dir/"; done
   mv "$syn/corpus.tmp" "$corpus_all"
 }
-stage "synthetic corpus (28 takes, 24 train + 4 held out)" "$corpus_all" do_synth
+stage "synthetic corpus ($((n_train + n_test)) takes, $n_train train + $n_test held out)" "$corpus_all" do_synth
 
 do_default_check() {
-  # takes 0..23 of the 28-take corpus against the 24-minute default corpus, file by file
+  # takes 0..23 of the 32-take corpus against the 24-minute default corpus, file by file
   rm -rf "$syn/default.tmp"
   "$bin" synth-corpus --out "$syn/default.tmp" --seed 1 --minutes 24
   "$py" - "$syn/default.tmp/corpus.json" "$corpus_all/corpus.json" >"$syn/default_check.json.tmp" <<'EOF'
@@ -148,8 +169,12 @@ do_synth_db() {
 }
 stage "synthetic database (24 takes, --mirror --audio-features, default models)" "$syn/db.qpgdb" do_synth_db
 
-do_synth_gen() { generate_all "$syn/db.qpgdb" "$repo/models/default" "$test_dir" "$syn/generated" "${test_takes[@]}"; touch "$syn/generated/.done"; }
-stage "synthetic: generate, 6 conditions x ${#test_takes[@]} held-out takes" "$syn/generated/.done" do_synth_gen
+do_synth_gen() {
+  reconstruct_all "$repo/models/default" "$test_dir" "$syn/generated" "${test_takes[@]}"
+  generate_all "$syn/db.qpgdb" "$repo/models/default" "$test_dir" "$syn/generated" "${test_takes[@]}"
+  touch "$syn/generated/.done"
+}
+stage "synthetic: reconstruct, and generate 6 conditions x ${#test_takes[@]} held-out takes" "$syn/generated/.done" do_synth_gen
 
 do_synth_tensors() {
   "$bin" corpus export "$train_dir" --out "$syn/train.tmp.safetensors"
@@ -183,8 +208,12 @@ if [ "${SKIP_REAL:-0}" != 1 ] && [ -d "$beat" ]; then
     mv "$real/db.tmp.qpgdb" "$real/db.qpgdb"
   }
   stage "real: database without the last 15 s" "$real/db.qpgdb" do_real_db
-  do_real_gen() { generate_all "$real/db.qpgdb" "$out/beat/models" "$real/test" "$real/generated" "${real_test[@]}"; touch "$real/generated/.done"; }
-  stage "real: generate, 6 conditions, the held-out 15 s" "$real/generated/.done" do_real_gen
+  do_real_gen() {
+    reconstruct_all "$out/beat/models" "$real/test" "$real/generated" "${real_test[@]}"
+    generate_all "$real/db.qpgdb" "$out/beat/models" "$real/test" "$real/generated" "${real_test[@]}"
+    touch "$real/generated/.done"
+  }
+  stage "real: reconstruct, and generate 6 conditions, the held-out 15 s" "$real/generated/.done" do_real_gen
   do_real_eval() { eval_all "$real/db.qpgdb" "$real/train" "$real/test" "$real/generated" "$real/eval" 0 "${real_test[@]}"; touch "$real/eval/.done"; }
   [ "$have_eval" = 1 ] && stage "real: eval" "$real/eval/.done" do_real_eval
 else

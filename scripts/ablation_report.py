@@ -30,7 +30,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "models"))
 
-CONDITIONS = [("full", "full system"), ("no_audio", "without audio"), ("no_text", "without text"),
+CONDITIONS = [("reconstruction", "natural through the VQ-VAE (its own codes)"), ("full", "full system"), ("no_audio", "without audio"), ("no_text", "without text"),
               ("no_phase", "without phase"), ("cosine", "audio by cosine (continuous features)"),
               ("mismatched", "mismatched baseline")]
 
@@ -130,7 +130,8 @@ def _is_number(v) -> bool:
 
 def _render(v) -> str:
     """JSON text of a parameter value, its number literals (strings after parse_float=str) bare."""
-    return re.sub(r'"(-?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)"', r"\1", json.dumps(v))
+    text = json.dumps(v).replace(str(Path(__file__).resolve().parents[1]) + "/", "")
+    return re.sub(r'"(-?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)"', r"\1", text)
 
 
 def _literal(v) -> str:
@@ -318,7 +319,10 @@ def report(out_dir: Path, doc: Path, png_dir: Path, command: str) -> Path:
         L.append(f"- **{header}**: {text} (field: {src})")
         for k, v in params.items():
             L.append(f"  - {k}: `{_render(v)}`")
-    L += ["", "Conditions (flags of `qpgesture generate`): full (none), without audio (`--no-audio`), "
+    L += ["", "Conditions (flags of `qpgesture generate`): natural through the VQ-VAE (not "
+          "generated: `qpgesture models reconstruct` encodes the held-out natural take and decodes "
+          "its own codes step by step as a stream would, the most any matched sequence of codes "
+          "can keep of the motion), full (none), without audio (`--no-audio`), "
           "without text (`--no-text`), without phase (`--no-phase`), audio by cosine "
           "(`--audio-metric cosine`, on the database's continuous log-mel features), mismatched "
           "(`--mismatched`: every step a random database segment).", ""]
@@ -335,7 +339,8 @@ def report(out_dir: Path, doc: Path, png_dir: Path, command: str) -> Path:
         L += ["Only the synthetic speaker is plotted: plots of the licensed take (its words, its "
               "motion's statistics) stay in the output folder.", ""]
     L += ["## Commands", "", "What the driver runs, per stage (OUT is its output folder):", "", "```sh",
-          "qpgesture synth-corpus --out OUT/synth/corpus --seed 1 --minutes 28 --takes 28   # then takes 24..27 -> OUT/synth/test",
+          "qpgesture synth-corpus --out OUT/synth/corpus --seed 1 --minutes 32 --takes 32   # then takes 24..31 -> OUT/synth/test",
+          "qpgesture models reconstruct TEST/T.bvh --models MODELS --out reconstruction/   # the natural take through the VQ-VAE",
           "qpgesture build-db --corpus OUT/synth/corpus --mirror --audio-features --out OUT/synth/db.qpgdb",
           "qpgesture generate --audio T.wav --words T.json --db DB --models MODELS --seed 0 [FLAGS] --out COND/T.bvh --codes COND/T.codes.json",
           "qpgesture eval --natural TEST/*.bvh --generated COND/*.bvh --audio TEST/*.wav [--rules TEST/*.rules.json] \\",
@@ -360,8 +365,8 @@ def report(out_dir: Path, doc: Path, png_dir: Path, command: str) -> Path:
 
 
 def _synth_blurb(out_dir: Path) -> str:
-    s = ("The synthetic speaker, seed 1: 28 one-minute takes; takes 0..23 (the default corpus) "
-         "make the database (default models, `--mirror --audio-features`), takes 24..27 are the "
+    s = ("The synthetic speaker, seed 1: 32 one-minute takes; takes 0..23 (the default corpus) "
+         "make the database (default models, `--mirror --audio-features`), takes 24..31 are the "
          "test input (their WAV and words) and the natural motion.")
     ov = out_dir / "synth" / "sentence_overlap.json"
     if ov.exists():
@@ -373,7 +378,7 @@ def _synth_blurb(out_dir: Path) -> str:
     if dc.exists():
         d = json.loads(dc.read_text())
         s += (f" Check: {d['identical']} of the default corpus's {d['default_files']} files are "
-              f"byte-identical in the 28-take corpus" + (f"; differing: {d['different']}." if d["different"] else "."))
+              f"byte-identical in the 32-take corpus" + (f"; differing: {d['different']}." if d["different"] else "."))
     return s
 
 

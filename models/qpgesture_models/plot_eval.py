@@ -118,9 +118,14 @@ def plot_speed_hist(hist: dict[str, dict], out, joints: list[str] | None = None,
         ax.tick_params(labelsize=7)
         n = max(h["natural"].size, h["generated"].size)
         ax.set_xlim(0, n * bw)
+        # Log scale: the tails (fast strokes, jolts at joins) are where the two differ.
+        positive = [v for key in ("natural", "generated") for v in h[key] if v > 0]
+        if positive:
+            ax.set_yscale("log")
+            ax.set_ylim(min(positive) * 0.5, max(positive) * 2.0)
     axes.flat[0].legend(fontsize=7, frameon=False)
     fig.supxlabel(f"joint speed ({units})", fontsize=8)
-    fig.supylabel("probability per bin", fontsize=8)
+    fig.supylabel("probability per bin (log scale)", fontsize=8)
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
