@@ -27,7 +27,20 @@ def register(sub) -> None:
     p = sub.add_parser("train-vqvae", help="train the gesture VQ-VAE",
                        description=__doc__.split("\n\n")[0])
     add_common_args(p)
+    g = p.add_argument_group("overrides of the configuration (default: the configuration's)")
+    g.add_argument("--codebook-size", type=int, help="codes in the codebook")
+    g.add_argument("--alpha-vel", type=float, help="weight of the velocity reconstruction term")
+    g.add_argument("--alpha-acc", type=float, help="weight of the acceleration reconstruction term")
+    g.add_argument("--crops-per-epoch", type=float,
+                   help="crops per epoch, as a multiple of train frames / crop")
+    g.add_argument("--val-fraction", type=float, help="share of the takes held out for validation")
+    g.add_argument("--reset-threshold", type=float,
+                   help="a code whose EMA count of assignments per batch falls below this is reset")
     p.set_defaults(func=run)
+
+
+OVERRIDES = ("codebook_size", "alpha_vel", "alpha_acc", "crops_per_epoch", "val_fraction",
+             "reset_threshold")
 
 
 def evaluate(model, t: tz.Tensors, segments, chunk: int = VAL_CHUNK) -> dict:
@@ -155,7 +168,9 @@ def summary(history, baseline, cfg) -> dict:
 def run(args) -> int:
     m = train(args.tensors, args.out, config=args.config, epochs=args.epochs, seed=args.seed,
               resume=args.resume, time_limit=args.time_limit, threads=args.threads,
-              progress=not args.no_progress)
+              progress=not args.no_progress,
+              config_overrides={k: getattr(args, k) for k in OVERRIDES
+                                if getattr(args, k, None) is not None})
     print(f"done: held-out joint-angle error {m.get('val_angle_deg', float('nan')):.3f} deg "
           f"(mean pose: {m['val_angle_deg_mean_pose']:.3f}), perplexity {m.get('val_perplexity', 0):.1f}, "
           f"{m['train_seconds']:.0f} s of training", file=sys.stderr)
