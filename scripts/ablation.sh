@@ -184,6 +184,11 @@ stage "synthetic: training tensors (for the phase manifold plot)" "$syn/train.sa
 
 do_synth_eval() { eval_all "$syn/db.qpgdb" "$train_dir" "$test_dir" "$syn/generated" "$syn/eval" 1 "${test_takes[@]}"; touch "$syn/eval/.done"; }
 [ "$have_eval" = 1 ] && stage "synthetic: eval" "$syn/eval/.done" do_synth_eval
+do_beat_diag() {
+  "$py" "$repo/scripts/beat_diagnostics.py" "$out" >"$syn/beat_diagnostics.md.tmp"
+  mv "$syn/beat_diagnostics.md.tmp" "$syn/beat_diagnostics.md"
+}
+stage "synthetic: where the beats get lost (scripts/beat_diagnostics.py)" "$syn/beat_diagnostics.md" do_beat_diag
 
 # ---- real speech ----------------------------------------------------------------------------
 real="$out/real"

@@ -309,6 +309,14 @@ def report(out_dir: Path, doc: Path, png_dir: Path, command: str) -> Path:
             continue
         lines, used = table(evals, rules)
         L += lines + [""]
+        diag = out_dir / "synth" / "beat_diagnostics.md"
+        if rules and diag.exists():
+            L += ["### Where the beats get lost", "",
+                  "`scripts/beat_diagnostics.py` follows each rule beat from the speech to the "
+                  "motion (its docstring defines the measures): whether the audio alone can find a "
+                  "database segment with a beat at that point, whether the segment each condition "
+                  "played has one, and whether the decoded motion peaks there.", ""]
+            L += diag.read_text().strip().splitlines() + [""]
         for k, v in used.items():
             used_all.setdefault(k, set()).update(v)
     L += ["## Definitions", ""]

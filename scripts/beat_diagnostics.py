@@ -3,18 +3,24 @@
 
     models/.venv/bin/python scripts/beat_diagnostics.py [OUT_DIR]   (default out/ablation)
 
-Two measures per condition, over the held-out takes' rule beats (a diagnostic beside
-docs/EVALUATION.md, not one of its metrics):
+A diagnostic beside docs/EVALUATION.md (scripts/ablation.sh puts its output there), over the
+held-out takes' rule beats, following a beat from the speech to the motion:
 
-1. Source level: for each rule beat at time t, the step covering t plays database position p of
-   a source take; is there a rule beat of that source take within ±150 ms of the source time
-   that t maps to (p's frame + t − the step's start)? Control: the same for 50 random offsets
-   inside the played 32-frame segment (numpy seed 1). This asks whether matching picked
-   segments whose beats fall where the speech's do, before any decoding.
-2. Motion level: the audio appropriateness of `qpgesture eval` (arm-speed peaks: Gaussian
+1. Audio alone: for each rule beat at time t in step k, the database position whose continuous
+   audio window (the 80 log-mel bands of mel-pq's front end at the 9 window times, standardised)
+   is nearest the step's window, with no system involved; is there a rule beat of that position's
+   take within ±150 ms of the time t maps to? Control: random offsets inside the segment, as in
+   2. How far the speech's audio can tell where a source take's beats are at all.
+2. Source level: the same for the position each condition's step actually played (its codes
+   JSON). Control: the same for 50 random offsets inside the played 32-frame segment (numpy
+   seed 1). Did matching pick segments whose beats fall where the speech's do, before decoding?
+3. Motion level: the audio appropriateness of `qpgesture eval` (arm-speed peaks: Gaussian
    σ = 2 frames at 60 fps, prominence ≥ 3 cm/s, ±150 ms, 100 random beat sets, numpy seed 5),
    once with every peak and once without the peaks within 3 frames of a step join (every 32
-   frames): how much of the generated motion's hits come from the joins.
+   frames); and the mean arm speed over the 5 frames centred on each rule beat over the take's
+   mean arm speed (natural motion strikes at the beat: well above 1).
+The row "natural through the VQ-VAE" is the held-out take decoded from its own codes, the
+ceiling of what decoding keeps.
 """
 
 from __future__ import annotations
@@ -32,8 +38,10 @@ from scipy.ndimage import gaussian_filter1d
 from scipy.signal import find_peaks
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "models"))
 ARM = list(range(7, 15))  # RightShoulder .. LeftHand in the canonical order
-CONDITIONS = ["full", "no_audio", "no_text", "no_phase", "cosine", "mismatched"]
+CONDITIONS = ["reconstruction", "full", "no_audio", "no_text", "no_phase", "cosine", "mismatched"]
+CODE_S = 8 / 60
 
 
 def header(db: Path) -> dict:
@@ -118,14 +126,78 @@ def motion_level(speeds: dict[str, np.ndarray], test: Path, drop_joins: bool):
     return hits / n, ctrl / n
 
 
+def beat_speed_ratio(speeds: dict[str, np.ndarray], test: Path) -> float:
+    at, mean = [], []
+    for name, v in speeds.items():
+        for x in beats(test / f"{name}.rules.json"):
+            f = int(round(x * 60))
+            if 2 <= f < len(v) - 2:
+                at.append(v[f - 2:f + 3].mean())
+        mean.append(v.mean())
+    return float(np.mean(at) / np.mean(mean))
+
+
+def audio_windows(wav: Path, starts: np.ndarray) -> np.ndarray:
+    """The 80 log-mel bands at the 9 window times (code centre ± 4 codes) of each code start."""
+    from scipy.io import wavfile
+    from qpgesture_models.audio_melpq import HOP, WIN, numpy_logmel
+    sr, w = wavfile.read(wav)
+    w = w.astype(np.float64) / 32768.0 if w.dtype == np.int16 else w.astype(np.float64)
+    if w.ndim > 1:
+        w = w.mean(1)
+    if sr != 16000:
+        raise SystemExit(f"{wav}: {sr} Hz, the diagnostic reads 16 kHz")
+    lm = numpy_logmel(w)
+    times = (starts[:, None] + 4) / 60 + CODE_S * np.arange(-4, 5)[None, :]
+    idx = np.clip(np.round((times * 16000 - WIN / 2) / HOP).astype(int), 0, len(lm) - 1)
+    return lm[idx].reshape(len(starts), -1)
+
+
+def audio_alone(syn: Path, takes: list[str]) -> tuple[int, float, float]:
+    h = header(syn / "db.qpgdb")
+    rows, where = [], []
+    for t in h["takes"]:
+        if t.get("mirrored"):
+            continue
+        for c in t["clips"]:
+            starts = c["first_frame"] + 8 * np.arange(max(c["positions"] - 3, 0))
+            if len(starts):
+                rows.append(audio_windows(syn / "corpus" / f"{t['name']}.wav", starts))
+                where += [(t["name"], int(f)) for f in starts]
+    db = np.concatenate(rows)
+    mu, sd = db.mean(0), db.std(0) + 1e-6
+    db = (db - mu) / sd
+    rng = np.random.default_rng(1)
+    src: dict[str, np.ndarray] = {}
+    n = hits = 0
+    ctrl = 0.0
+    for name in takes:
+        bt = beats(syn / "test" / f"{name}.rules.json")
+        first = 32 * (bt * 60 // 32).astype(int)
+        q = (audio_windows(syn / "test" / f"{name}.wav", first) - mu) / sd
+        for b, s0, qq in zip(bt, first, q):
+            take, frame = where[int(np.argmin(((db - qq) ** 2).sum(1)))]
+            if take not in src:
+                src[take] = beats(syn / "corpus" / f"{take}.rules.json")
+            t = frame / 60 + b - s0 / 60
+            n += 1
+            hits += bool(np.any(np.abs(src[take] - t) <= 0.15))
+            ctrl += np.mean([np.any(np.abs(src[take] - (frame / 60 + x)) <= 0.15)
+                             for x in rng.uniform(0, 32 / 60, 50)])
+    return n, hits / n, ctrl / n
+
+
 def main() -> None:
     out = Path(sys.argv[1] if len(sys.argv) > 1 else REPO / "out/ablation")
     syn = out / "synth"
     test = syn / "test"
     takes = sorted(p.name[: -len(".rules.json")] for p in test.glob("*.rules.json"))
     print(f"{len(takes)} held-out takes: {', '.join(takes)}\n")
-    print("| condition | beats | source beat within ±150 ms | control (random offset) | motion peaks: share (control) | without join peaks: share (control) |")
-    print("|---|---:|---:|---:|---:|---:|")
+    n, a, ac = audio_alone(syn, takes)
+    print(f"Audio alone (nearest continuous audio window in the database, no system): {n} beats, "
+          f"source beat within ±150 ms {a:.3f} (control {ac:.3f})\n")
+    print("| condition | beats | source beat within ±150 ms | control (random offset) | motion peaks: share (control) | without join peaks: share (control) | arm speed at beats / mean |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         rows = [("natural", {t: test / f"{t}.bvh" for t in takes})]
@@ -135,13 +207,15 @@ def main() -> None:
             speeds = arm_speeds(Path(cond), bvhs, test, tmp)
             a, ac = motion_level(speeds, test, False)
             j, jc = motion_level(speeds, test, True)
-            if cond == "natural":
+            if cond in ("natural", "reconstruction"):
                 src = "| — | — |"
                 n = sum(len(beats(test / f"{t}.rules.json")) for t in takes)
             else:
                 n, s, sc = source_level(syn, takes, cond)
                 src = f"| {s:.3f} | {sc:.3f} |"
-            print(f"| {cond} | {n} {src} {a:.3f} ({ac:.3f}) | {j:.3f} ({jc:.3f}) |")
+            label = "natural through the VQ-VAE" if cond == "reconstruction" else cond
+            print(f"| {label} | {n} {src} {a:.3f} ({ac:.3f}) | {j:.3f} ({jc:.3f}) | "
+                  f"{beat_speed_ratio(speeds, test):.2f} |")
 
 
 if __name__ == "__main__":
