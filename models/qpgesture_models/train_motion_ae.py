@@ -25,8 +25,8 @@ import numpy as np
 from . import cards
 from .motion_ae import (JOINTS, POSE_DIM, MotionAEConfig, MotionAutoencoder, MotionEncoderExport,
                         load_positions, normalisation, windows_for)
-from .training import (Timer, add_run_args, load_checkpoint, save_checkpoint, seed_everything,
-                       set_threads, write_json)
+from .training import (Timer, add_run_args, load_checkpoint, run_epoch, save_checkpoint,
+                       seed_everything, set_threads, write_json)
 
 VERSION = "0.1.0"
 
@@ -76,7 +76,6 @@ def evaluate(model, xv: np.ndarray, batch: int = 256) -> dict:
 def train(positions_path, out, epochs=None, seed=1, resume=False, time_limit=None, threads=None,
           progress=True, config: MotionAEConfig | None = None) -> dict:
     import torch
-    from tqdm import tqdm
 
     set_threads(threads)
     deterministic()
@@ -118,22 +117,15 @@ def train(positions_path, out, epochs=None, seed=1, resume=False, time_limit=Non
     for epoch in range(start, cfg.epochs):
         order = np.random.default_rng([seed, epoch]).permutation(xt.shape[0])
         et = Timer()
-        tot, nb = 0.0, 0
-        bar = tqdm(range(0, order.size, cfg.batch), desc=f"motion-ae epoch {epoch + 1}/{cfg.epochs}",
-                   disable=not progress, leave=False, file=sys.stderr)
-        for b in bar:
+
+        def batch_loss(b):
             idx = order[b:b + cfg.batch]
-            if idx.size < 2:   # batch norm needs two samples
-                continue
-            loss = model.loss(torch.from_numpy(xt[idx]))
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            opt.step()
-            tot += float(loss.detach())
-            nb += 1
-            bar.set_postfix(loss=f"{tot / nb:.4f}")
-        bar.close()
-        rec = {"epoch": epoch + 1, "train_loss": tot / max(nb, 1), "seconds": et.elapsed()}
+            # batch norm needs two samples
+            return model.loss(torch.from_numpy(xt[idx])) if idx.size >= 2 else None
+
+        train_loss = run_epoch(range(0, order.size, cfg.batch), batch_loss, opt,
+                               f"motion-ae epoch {epoch + 1}/{cfg.epochs}", progress)
+        rec = {"epoch": epoch + 1, "train_loss": train_loss, "seconds": et.elapsed()}
         rec.update(evaluate(model, xv))
         history.append(rec)
         print(f"epoch {epoch + 1}: train {rec['train_loss']:.4f} val {rec['val_loss']:.4f} "

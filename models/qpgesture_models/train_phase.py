@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from . import tensors as tz
-from .training import Timer, add_common_args, end_epoch, restore, seed_everything, start_run
+from .training import (Timer, add_common_args, end_epoch, restore, run_epoch, seed_everything,
+                       start_run)
 
 
 def register(sub) -> None:
@@ -58,7 +59,6 @@ def evaluate(model, t: tz.Tensors, starts: np.ndarray, batch: int = 256) -> dict
 def train(tensors_path, out, config="small", epochs=None, seed=1, resume=False, time_limit=None,
           threads=None, progress=True, config_overrides=None) -> dict:
     import torch
-    from tqdm import tqdm
 
     from .phase import PhaseAutoencoder, PhaseConfig, get_config
 
@@ -91,21 +91,12 @@ def train(tensors_path, out, config="small", epochs=None, seed=1, resume=False, 
             starts = train_starts[rng.integers(0, train_starts.size, size=per_epoch)]
         else:
             starts = train_starts[rng.permutation(train_starts.size)]
-        tot, nb = 0.0, 0
         et = Timer()
-        bar = tqdm(range(0, per_epoch, cfg.batch), desc=f"phase epoch {epoch + 1}/{cfg.epochs}",
-                   disable=not progress, leave=False, file=sys.stderr)
-        for b in bar:
-            x = torch.from_numpy(tz.gather(t.velocity, starts[b:b + cfg.batch], w))
-            loss, _ = model.loss(x)
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            opt.step()
-            tot += float(loss.detach())
-            nb += 1
-            bar.set_postfix(loss=f"{tot / nb:.4f}")
-        bar.close()
-        rec = {"epoch": epoch + 1, "train_loss": tot / nb, "seconds": et.elapsed()}
+        train_loss = run_epoch(
+            range(0, per_epoch, cfg.batch),
+            lambda b: model.loss(torch.from_numpy(tz.gather(t.velocity, starts[b:b + cfg.batch], w)))[0],
+            opt, f"phase epoch {epoch + 1}/{cfg.epochs}", progress)
+        rec = {"epoch": epoch + 1, "train_loss": train_loss, "seconds": et.elapsed()}
         rec.update(evaluate(model, t, vstarts))
         history.append(rec)
         print(f"epoch {epoch + 1}: train {rec['train_loss']:.4f} val {rec['val_loss']:.4f}, "

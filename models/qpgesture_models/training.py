@@ -120,6 +120,27 @@ class Timer:
         return self.limit is not None and self.elapsed() >= self.limit
 
 
+def run_epoch(batches, batch_loss, opt, desc: str, progress: bool) -> float:
+    """One pass over `batches`: a gradient step on `batch_loss(batch)` for each (a batch whose
+    loss is None is skipped), with a tqdm bar of the running mean. Returns the mean loss."""
+    from tqdm import tqdm
+
+    tot, nb = 0.0, 0
+    bar = tqdm(batches, desc=desc, disable=not progress, leave=False, file=sys.stderr)
+    for b in bar:
+        loss = batch_loss(b)
+        if loss is None:
+            continue
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        tot += float(loss.detach())
+        nb += 1
+        bar.set_postfix(loss=f"{tot / nb:.4f}")
+    bar.close()
+    return tot / max(nb, 1)
+
+
 def add_common_args(p) -> None:
     p.add_argument("--tensors", required=True, help="training tensors file (qpgesture corpus export)")
     p.add_argument("--out", required=True, help="output directory (checkpoint.pt, metrics.json)")
