@@ -85,10 +85,15 @@ CONFIGS = {
     # The paper's configuration (§4 implementation details).
     "paper": VQVAEConfig(name="paper"),
     # CPU configuration for a 20–30 minute corpus (see models/README or the card for timings):
-    # narrower network, 256 codes of width 64, shorter crops and batches, higher constant lr.
-    "small": VQVAEConfig(name="small", codebook_size=256, code_dim=64, width=128, depth=3,
-                         crop=128, batch=16, lr=1e-3, betas=(0.9, 0.99), epochs=40,
-                         crops_per_epoch=1.0, lr_min_ratio=0.1),
+    # narrower network, the paper's 512 codes but of width 64, shorter crops and batches, higher
+    # lr decayed to a tenth. A batch assigns only 16 × 128 / 8 = 256 codes, half a use per code,
+    # so the paper's dead-code threshold of 1 would reset most of the codebook at every step
+    # (23,000 resets an epoch, measured); 0.05 resets only codes the encoder stopped using.
+    # With 256 codes the beat strokes of the synthetic speaker were lost in decoding (docs/
+    # EVALUATION.md, "natural through the VQ-VAE").
+    "small": VQVAEConfig(name="small", codebook_size=512, code_dim=64, width=128, depth=3,
+                         reset_threshold=0.05, crop=128, batch=16, lr=1e-3, betas=(0.9, 0.99),
+                         epochs=60, crops_per_epoch=1.0, lr_min_ratio=0.1),
     # For tests only.
     "tiny": VQVAEConfig(name="tiny", codebook_size=16, code_dim=8, width=16, depth=2,
                         crop=64, batch=8, lr=1e-3, betas=(0.9, 0.99), epochs=1),
