@@ -182,8 +182,8 @@ fn arm_steps(motion: &Motion) -> Vec<f64> {
         .collect()
 }
 
-/// Decoded chunk by chunk, each fading in from the previous decode: measured 1.17° a frame at the
-/// joins against 0.94° inside; without the cross-fade 1.33°.
+/// Decoded chunk by chunk, each fading in from the previous decode: measured 1.12° a frame at the
+/// joins against 1.01° inside with the 512-code default VQ-VAE; without the cross-fade 1.28°.
 #[test]
 fn joins_between_steps_are_as_smooth_as_the_steps_inside() {
     let Some(d) = defaults() else { return };
@@ -205,7 +205,7 @@ fn joins_between_steps_are_as_smooth_as_the_steps_inside() {
     let (j, n) = (mean(&join), mean(&inside));
     assert!(n > 0.05, "the arms barely move: {n:.3}° per frame");
     assert!(
-        j < 1.35 * n,
+        j < 1.2 * n,
         "joins turn {j:.3}° per frame against {n:.3}° inside steps"
     );
 }

@@ -58,7 +58,7 @@ fn a_reconstructed_take_has_its_length_in_codes_and_joins_as_smooth_as_its_steps
     assert!(e.status.success(), "{}", String::from_utf8_lossy(&e.stderr));
     let report: Value =
         serde_json::from_str(&std::fs::read_to_string(&json).expect("eval JSON")).expect("JSON");
-    // Without the cross-fade of the chunk joins this ratio was 3.8 on held-out synthetic takes.
+    // Without the cross-fade of the chunk joins this ratio is 6.5 here (measured).
     let ratio = report["smoothness"]["generated"]["mean_ratio"]
         .as_f64()
         .expect("smoothness");
