@@ -44,6 +44,13 @@ esac
 [ -x "$py" ] || die "models/.venv is missing: run scripts/setup.sh first"
 (cd "$repo" && cargo build --release --quiet)
 mkdir -p "$out"
+# What the outputs depend on beyond the commands: the split and the default models' cards. A
+# folder made with other settings is refused rather than resumed into a mix of both.
+stamp="n_train=$n_train n_test=$n_test models=$(cat "$repo"/models/default/*.json | sha256sum | cut -c1-16)"
+if [ -f "$out/settings" ] && [ "$(cat "$out/settings")" != "$stamp" ]; then
+  die "$out was made with other settings ($(cat "$out/settings"); now $stamp): remove it, or give another OUT_DIR"
+fi
+printf '%s\n' "$stamp" >"$out/settings"
 timings="$out/timings.tsv"
 have_eval=1
 "$bin" eval --help >/dev/null 2>&1 || { have_eval=0; echo "note: this build has no 'qpgesture eval' yet: the eval stages, the speed plots and the report are skipped"; }

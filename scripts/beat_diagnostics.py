@@ -94,8 +94,10 @@ def arm_speeds(folder: Path, bvhs: dict[str, Path], test: Path, tmp: Path) -> di
         for ext in (".wav", ".json"):
             (d / f"{name}{ext}").symlink_to((test / f"{name}{ext}").resolve())
     out = tmp / f"{folder.name}.safetensors"
-    subprocess.run([str(REPO / "target/release/qpgesture"), "corpus", "positions", str(d), "--out",
-                    str(out), "--fps", "60"], check=True, capture_output=True)
+    r = subprocess.run([str(REPO / "target/release/qpgesture"), "corpus", "positions", str(d),
+                        "--out", str(out), "--fps", "60"], capture_output=True, text=True)
+    if r.returncode != 0:
+        raise SystemExit(f"qpgesture corpus positions {d} failed:\n{r.stderr}")
     f = safe_open(str(out), "np")
     speeds = {}
     for k in f.keys():
@@ -137,17 +139,29 @@ def beat_speed_ratio(speeds: dict[str, np.ndarray], test: Path) -> float:
     return float(np.mean(at) / np.mean(mean))
 
 
-def audio_windows(wav: Path, starts: np.ndarray) -> np.ndarray:
-    """The 80 log-mel bands at the 9 window times (code centre ± 4 codes) of each code start."""
+def logmel(wav: Path) -> np.ndarray:
+    """mel-pq's front end (80 log-mel bands, 100 frames/s) of a 16 kHz WAV."""
     from scipy.io import wavfile
-    from qpgesture_models.audio_melpq import HOP, WIN, numpy_logmel
+    from qpgesture_models.audio_melpq import numpy_logmel
     sr, w = wavfile.read(wav)
-    w = w.astype(np.float64) / 32768.0 if w.dtype == np.int16 else w.astype(np.float64)
+    if sr != 16000:
+        raise SystemExit(f"{wav}: {sr} Hz; the synthetic speaker's WAVs are 16 kHz")
+    if np.issubdtype(w.dtype, np.integer):
+        info = np.iinfo(w.dtype)
+        offset = (info.max + info.min + 1) / 2  # 0 for signed samples, 128 for 8-bit
+        w = (w.astype(np.float64) - offset) / (info.max + 1 - offset)
+    w = w.astype(np.float64)
     if w.ndim > 1:
         w = w.mean(1)
-    if sr != 16000:
-        raise SystemExit(f"{wav}: {sr} Hz, the diagnostic reads 16 kHz")
     lm = numpy_logmel(w)
+    if len(lm) == 0:
+        raise SystemExit(f"{wav}: shorter than one 25 ms frame")
+    return lm
+
+
+def audio_windows(lm: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """The 80 log-mel bands at the 9 window times (code centre ± 4 codes) of each code start."""
+    from qpgesture_models.audio_melpq import HOP, WIN
     times = (starts[:, None] + 4) / 60 + CODE_S * np.arange(-4, 5)[None, :]
     idx = np.clip(np.round((times * 16000 - WIN / 2) / HOP).astype(int), 0, len(lm) - 1)
     return lm[idx].reshape(len(starts), -1)
@@ -157,13 +171,16 @@ def audio_alone(syn: Path, takes: list[str]) -> tuple[int, float, float]:
     h = header(syn / "db.qpgdb")
     rows, where = [], []
     for t in h["takes"]:
-        if t.get("mirrored"):
+        if t.get("mirrored"):  # the same audio as the original
             continue
+        lm = logmel(syn / "corpus" / f"{t['name']}.wav")
         for c in t["clips"]:
             starts = c["first_frame"] + 8 * np.arange(max(c["positions"] - 3, 0))
             if len(starts):
-                rows.append(audio_windows(syn / "corpus" / f"{t['name']}.wav", starts))
+                rows.append(audio_windows(lm, starts))
                 where += [(t["name"], int(f)) for f in starts]
+    if not rows:
+        raise SystemExit(f"{syn / 'db.qpgdb'}: no clip holds a whole step")
     db = np.concatenate(rows)
     mu, sd = db.mean(0), db.std(0) + 1e-6
     db = (db - mu) / sd
@@ -174,7 +191,9 @@ def audio_alone(syn: Path, takes: list[str]) -> tuple[int, float, float]:
     for name in takes:
         bt = beats(syn / "test" / f"{name}.rules.json")
         first = 32 * (bt * 60 // 32).astype(int)
-        q = (audio_windows(syn / "test" / f"{name}.wav", first) - mu) / sd
+        if len(bt) == 0:
+            continue
+        q = (audio_windows(logmel(syn / "test" / f"{name}.wav"), first) - mu) / sd
         for b, s0, qq in zip(bt, first, q):
             take, frame = where[int(np.argmin(((db - qq) ** 2).sum(1)))]
             if take not in src:
@@ -184,6 +203,8 @@ def audio_alone(syn: Path, takes: list[str]) -> tuple[int, float, float]:
             hits += bool(np.any(np.abs(src[take] - t) <= 0.15))
             ctrl += np.mean([np.any(np.abs(src[take] - (frame / 60 + x)) <= 0.15)
                              for x in rng.uniform(0, 32 / 60, 50)])
+    if n == 0:
+        raise SystemExit("no rule beats in the held-out takes")
     return n, hits / n, ctrl / n
 
 
@@ -192,6 +213,8 @@ def main() -> None:
     syn = out / "synth"
     test = syn / "test"
     takes = sorted(p.name[: -len(".rules.json")] for p in test.glob("*.rules.json"))
+    if not takes:
+        raise SystemExit(f"{test}: no held-out takes (*.rules.json); run scripts/ablation.sh first")
     print(f"{len(takes)} held-out takes: {', '.join(takes)}\n")
     n, a, ac = audio_alone(syn, takes)
     print(f"Audio alone (nearest continuous audio window in the database, no system): {n} beats, "

@@ -10,7 +10,8 @@
 # Settings through the environment: SEED (synthetic corpus seed, 1), MINUTES (24),
 # VQ_MINUTES / PHASE_MINUTES / MAE_MINUTES (time limits of the trainings, 25, 8 and 5), THREADS (2),
 # STEPS (which models to retrain, any of "vqvae phase motion_ae melpq"; default all of them: the
-# others are left as they are in models/default).
+# others are left as they are in models/default). Afterwards scripts/setup.sh rebuilds the
+# default database, whose cache is keyed by the models' cards.
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 work="${1:-$repo/target/default-models}"
@@ -20,11 +21,12 @@ threads="${THREADS:-2}"
 out="$repo/models/default"
 bin="$repo/target/release/qpgesture"
 py="$repo/models/.venv/bin/python"
-steps=" ${STEPS:-vqvae phase motion_ae melpq} "
+read -r -a step_list <<<"${STEPS:-vqvae phase motion_ae melpq}"
+steps=" ${step_list[*]} "
 models() { (cd "$repo/models" && "$py" -m qpgesture_models.cli "$@"); }
 step() { printf '\n==> %s\n' "$*"; }
 wanted() { [[ "$steps" == *" $1 "* ]]; }
-for s in $steps; do
+for s in "${step_list[@]}"; do
   case "$s" in vqvae|phase|motion_ae|melpq) ;; *) echo "STEPS: unknown step '$s' (vqvae phase motion_ae melpq)" >&2; exit 2;; esac
 done
 

@@ -61,6 +61,24 @@ pub enum Error {
 }
 
 impl Error {
+    /// The same error of the same kind, its message prefixed with `what` (the take or file it
+    /// concerns). I/O and parse errors already name their file and are returned unchanged.
+    pub fn context(self, what: impl std::fmt::Display) -> Error {
+        match self {
+            Error::InvalidInput(m) => Error::InvalidInput(format!("{what}: {m}")),
+            Error::NotFound(m) => Error::NotFound(format!("{what}: {m}")),
+            Error::Mismatch { what: w, message } => Error::Mismatch {
+                what: format!("{what}: {w}"),
+                message,
+            },
+            Error::Unavailable(m) => Error::Unavailable(format!("{what}: {m}")),
+            Error::Exhausted(m) => Error::Exhausted(format!("{what}: {m}")),
+            Error::TimedOut(m) => Error::TimedOut(format!("{what}: {m}")),
+            Error::Internal(m) => Error::Internal(format!("{what}: {m}")),
+            e @ (Error::Io { .. } | Error::Parse { .. }) => e,
+        }
+    }
+
     pub fn kind(&self) -> ErrorKind {
         match self {
             // A file that is not there is the caller's to fix, as a missing model or take is.

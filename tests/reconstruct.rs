@@ -80,3 +80,25 @@ fn a_missing_take_is_refused_with_its_name() {
     assert_eq!(r.status.code(), Some(2), "{:?}", r);
     assert!(String::from_utf8_lossy(&r.stderr).contains("no/such/take.bvh"));
 }
+
+#[test]
+fn two_takes_of_one_name_are_refused_before_anything_is_written() {
+    let corpus = synth_common::right_handed();
+    let take = corpus.dir.join(format!("{}.bvh", corpus.manifest.takes[0].name));
+    let other = tempfile::tempdir().expect("temp dir");
+    let copy = other.path().join(take.file_name().expect("file name"));
+    std::fs::copy(&take, &copy).expect("copy");
+    let out = tempfile::tempdir().expect("temp dir");
+    let rec_dir = out.path().join("rec");
+    let r = run(&[
+        "models",
+        "reconstruct",
+        arg(&take),
+        arg(&copy),
+        "--out",
+        arg(&rec_dir),
+    ]);
+    assert_eq!(r.status.code(), Some(2), "{:?}", r);
+    assert!(String::from_utf8_lossy(&r.stderr).contains("a second take named"));
+    assert!(!rec_dir.exists());
+}

@@ -80,6 +80,14 @@ def _resume_or_new(ckpt_path: Path, resume: bool, kind: str, label: str, t, tens
         raise SystemExit(f"{ckpt_path} was trained on corpus {state['tensors']['sha256']}, "
                          f"{tensors_path} is {t.corpus_sha256}")
     cfg = config_cls.from_dict(state["config"])
+    asked = get_config(config, epochs=epochs, **(overrides or {})).to_dict()
+    differ = sorted(k for k, v in asked.items()
+                    if k != "epochs" and cfg.to_dict().get(k) != v)
+    if differ:
+        raise SystemExit(
+            f"{ckpt_path} was trained with another configuration ("
+            + ", ".join(f"{k}: {cfg.to_dict().get(k)!r} there, {asked[k]!r} asked" for k in differ)
+            + "); remove the folder to train afresh, or resume with its configuration")
     if epochs is not None:
         cfg.epochs = epochs
     return state, cfg, state["seed"]
@@ -138,7 +146,7 @@ def run_epoch(batches, batch_loss, opt, desc: str, progress: bool) -> float:
         nb += 1
         bar.set_postfix(loss=f"{tot / nb:.4f}")
     bar.close()
-    return tot / max(nb, 1)
+    return tot / nb if nb else float("nan")
 
 
 def add_common_args(p) -> None:

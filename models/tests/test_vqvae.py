@@ -99,6 +99,16 @@ def tfile(tmp_path_factory):
     return T.fake(tmp_path_factory.mktemp("vq") / "fake.safetensors", take_lengths=(300, 260, 240, 330), seed=5)
 
 
+def test_resume_with_another_configuration_is_refused(tfile, tmp_path):
+    out = tmp_path / "r"
+    base = ["train-vqvae", "--tensors", str(tfile), "--out", str(out), "--config", "tiny",
+            "--epochs", "1", "--seed", "3", "--no-progress"]
+    assert cli_main(base) == 0
+    with pytest.raises(SystemExit, match="codebook_size: 16 there, 32 asked"):
+        cli_main(base + ["--resume", "--codebook-size", "32"])
+    assert cli_main(base + ["--resume", "--epochs", "2"]) == 0  # epochs may change
+
+
 def test_train_resume_is_exact(tfile, tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     assert cli_main(["train-vqvae", "--tensors", str(tfile), "--out", str(a), "--config", "tiny",

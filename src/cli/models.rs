@@ -37,7 +37,8 @@ pub struct ReconstructArgs {
     /// The BVH takes (any rate; resampled to 60 fps).
     #[arg(required = true)]
     pub takes: Vec<PathBuf>,
-    /// The folder to write `NAME.bvh` (60 fps, the take's skeleton) and `NAME.codes.json` into.
+    /// The folder to write `NAME.bvh` (60 fps, the take's skeleton) and `NAME.codes.json`
+    /// (`{"take", "codes"}`: the take's code ids, not `generate`'s per-step file) into.
     #[arg(long)]
     pub out: PathBuf,
     /// Models directory (default: QPGESTURE_MODELS, else the repository's models/default).
@@ -74,18 +75,29 @@ fn reconstruct(args: ReconstructArgs) -> crate::Result<ExitCode> {
     let config = SessionConfig::default();
     let encoder = VqvaeEncoder::load(dir.join("vqvae_encoder.json"), &config)?;
     let decoder = VqvaeDecoder::load(dir.join("vqvae_decoder.json"), &config)?;
-    std::fs::create_dir_all(&args.out).map_err(|e| Error::io(&args.out, e))?;
+    let mut named = Vec::new();
+    let mut seen = std::collections::BTreeSet::new();
     for take in &args.takes {
         let name = take
             .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
             .ok_or_else(|| Error::invalid(format!("{}: not a file name", take.display())))?;
+        if !seen.insert(name.clone()) {
+            return Err(Error::invalid(format!(
+                "{}: a second take named {name} (the outputs are named after the takes)",
+                take.display()
+            )));
+        }
+        named.push((take, name));
+    }
+    std::fs::create_dir_all(&args.out).map_err(|e| Error::io(&args.out, e))?;
+    for (take, name) in named {
         let (motion, _) = bvh::read(take)?;
-        let r = engine::reconstruct(&encoder, &decoder, &motion, args.lookahead_codes)?;
-        let bvh_path = args.out.join(name).with_extension("bvh");
+        let r = engine::reconstruct(&encoder, &decoder, &motion, args.lookahead_codes)
+            .map_err(|e| e.context(take.display()))?;
+        let bvh_path = args.out.join(format!("{name}.bvh"));
         bvh::write(&r.motion, &bvh_path)?;
-        let codes_path = args
-            .out
-            .join(format!("{}.codes.json", name.to_string_lossy()));
+        let codes_path = args.out.join(format!("{name}.codes.json"));
         let json = serde_json::json!({ "take": take.display().to_string(), "codes": r.codes });
         std::fs::write(&codes_path, json.to_string()).map_err(|e| Error::io(&codes_path, e))?;
         println!(

@@ -7,9 +7,10 @@
 //! after it, and only its own 32 frames are kept. The preceding codes carry the motion across the
 //! join with the previous chunk; the look-ahead lets the end of a chunk see where the motion goes
 //! next. Two decodes with different context still disagree a little where they meet, which shows
-//! as a jolt at every join (join smoothness 3.8 on a take's own codes, docs/EVALUATION.md), so a
-//! chunk's first [`JOIN_CROSSFADE_FRAMES`] frames are cross-faded from the previous decode's
-//! look-ahead frames, which cover the same codes.
+//! as a jolt at every join (join smoothness 3.8 on held-out synthetic takes decoded from their
+//! own codes by the earlier 256-code VQ-VAE; 6.5 in `tests/reconstruct.rs`), so a chunk's first
+//! [`JOIN_CROSSFADE_FRAMES`] frames (at most the look-ahead's frames; none without look-ahead)
+//! are cross-faded from the previous decode's look-ahead frames, which cover the same codes.
 //! A chunk is decoded as soon as its look-ahead has arrived (or the codes have ended), and its
 //! input depends only on the code sequence, so offline generation and a stream give the same
 //! frames.

@@ -1,6 +1,7 @@
 //! A take through the gesture VQ-VAE and back: its codes, and the frames the stream decoder
-//! makes of them. This is the ceiling of everything downstream of matching — a generated
-//! motion can keep no more of a take's detail than its own codes decode to.
+//! makes of them. It shows what decoding keeps of a take from its own codes; generated motion
+//! plays database codes of training takes instead, which may decode better than a held-out
+//! take's (the own-speaker VQ-VAE on BEAT: 2.1° on its training part, 7.1° held out).
 
 use super::frames::FrameDecoder;
 use crate::models::{VqvaeDecoder, VqvaeEncoder};
