@@ -329,8 +329,9 @@ def report(out_dir: Path, doc: Path, png_dir: Path, command: str) -> Path:
             L.append(f"  - {k}: `{_render(v)}`")
     L += ["", "Conditions (flags of `qpgesture generate`): natural through the VQ-VAE (not "
           "generated: `qpgesture models reconstruct` encodes the held-out natural take and decodes "
-          "its own codes step by step as a stream would, the most any matched sequence of codes "
-          "can keep of the motion), full (none), without audio (`--no-audio`), "
+          "its own codes step by step as a stream would: what decoding keeps of a take; generated "
+          "motion decodes codes of the training takes, which the VQ-VAE may reproduce better than "
+          "a held-out take's), full (none), without audio (`--no-audio`), "
           "without text (`--no-text`), without phase (`--no-phase`), audio by cosine "
           "(`--audio-metric cosine`, on the database's continuous log-mel features), mismatched "
           "(`--mismatched`: every step a random database segment).", ""]
