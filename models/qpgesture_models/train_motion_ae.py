@@ -25,8 +25,8 @@ import numpy as np
 from . import cards
 from .motion_ae import (JOINTS, POSE_DIM, MotionAEConfig, MotionAutoencoder, MotionEncoderExport,
                         load_positions, normalisation, windows_for)
-from .training import (Timer, add_run_args, load_checkpoint, run_epoch, save_checkpoint,
-                       seed_everything, set_threads, write_json)
+from .training import (Timer, add_run_args, load_checkpoint, restore, run_epoch,
+                       save_checkpoint, seed_everything, set_threads, write_json)
 
 VERSION = "0.1.0"
 
@@ -103,12 +103,7 @@ def train(positions_path, out, epochs=None, seed=1, resume=False, time_limit=Non
     seed_everything(seed)
     model = MotionAutoencoder(cfg, mean=mean, std=std)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
-    history, start = [], 0
-    if state is not None:
-        model.load_state_dict(state["model"])
-        opt.load_state_dict(state["optimizer"])
-        torch.set_rng_state(state["torch_rng"])
-        history, start = state["history"], state["epoch"]
+    history, start = restore(state, model, opt)
     timer = Timer(time_limit)
     print(f"train-motion-ae: {len(p.names)} takes ({p.minutes():.1f} min at {p.fps} fps), "
           f"{xt.shape[0]} training windows, {xv.shape[0]} held-out ({split['kind']} split), "
