@@ -32,19 +32,21 @@ OPSET = 17
 VERSION = "0.1.0"
 
 
-def register(sub) -> None:
-    p = sub.add_parser("export-vqvae", help="export the VQ-VAE encoder and decoder to ONNX with cards")
+def add_export_command(sub, name: str, help: str, func, version: str = VERSION) -> None:
+    """An `export-*` command: a checkpoint in, ONNX models and their cards out."""
+    p = sub.add_parser(name, help=help)
     p.add_argument("--checkpoint", required=True)
     p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--version", default=VERSION)
+    p.add_argument("--version", default=version)
     p.add_argument("--notes", default="", help="free text for the card's training.notes")
-    p.set_defaults(func=run_vqvae)
-    p = sub.add_parser("export-phase", help="export the phase encoder to ONNX with its card")
-    p.add_argument("--checkpoint", required=True)
-    p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--version", default=VERSION)
-    p.add_argument("--notes", default="")
-    p.set_defaults(func=run_phase)
+    p.set_defaults(func=func)
+
+
+def register(sub) -> None:
+    add_export_command(sub, "export-vqvae",
+                       "export the VQ-VAE encoder and decoder to ONNX with cards", run_vqvae)
+    add_export_command(sub, "export-phase", "export the phase encoder to ONNX with its card",
+                       run_phase)
 
 
 def export_onnx(module, args: tuple, path: Path, input_names, output_names, dynamic_axes) -> Path:

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from . import cards
+from .export import add_export_command
 from .motion_ae import (JOINTS, POSE_DIM, MotionAEConfig, MotionAutoencoder, MotionEncoderExport,
                         load_positions, normalisation, windows_for)
 from .training import (Timer, add_run_args, load_checkpoint, restore, run_epoch,
@@ -39,12 +40,8 @@ def register(sub) -> None:
     p.add_argument("--epochs", type=int, default=None, help="override the configuration's 60 epochs")
     add_run_args(p)
     p.set_defaults(func=run_train)
-    p = sub.add_parser("export-motion-encoder", help="export the motion encoder to ONNX with its card")
-    p.add_argument("--checkpoint", required=True)
-    p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--version", default=VERSION)
-    p.add_argument("--notes", default="", help="free text for the card's training.notes")
-    p.set_defaults(func=run_export)
+    add_export_command(sub, "export-motion-encoder",
+                       "export the motion encoder to ONNX with its card", run_export, VERSION)
 
 
 def deterministic() -> None:
