@@ -178,7 +178,8 @@ class Report:
         self.w()
         self.w("One matching step (`benches/matching_step.rs`) on the benchmark's deterministic synthetic")
         self.w("databases (bench/README.md: 27,000 code positions per hour, clips of 20–80 positions, 512")
-        self.w("codes, 9-symbol audio windows, 384-d text, 16-d phase), with the matcher index as")
+        layouts = sorted({str(r.get("audio_window", "?")) for _, r in runs})
+        self.w(f"codes, {'/'.join(layouts)}-symbol audio windows (the default database's layout), 384-d text, 16-d phase), with the matcher index as")
         self.w("`Database::match_data` hands it out. Each size: a stream advancing through 256 varied")
         self.w("queries, 50 untimed steps, then the timed ones; single-threaded (one core). Before timing, the")
         self.w("first 100 indexed steps of each variant were checked to choose exactly what the plain data")
@@ -232,6 +233,8 @@ class Report:
         self.w("their `GestureKNN.py`, paper configuration: wavvq tokens, text, phase; bench/README.md lists")
         self.w("the adaptations to our layout) and runs it on the database the Rust benchmark of the same")
         self.w("run exported, from the same states and with the same inputs as the Rust stream's first steps.")
+        self.w("That run uses the authors' audio layout (9 code-centre symbols over 320 × 320,")
+        self.w("`QPGESTURE_BENCH_AUDIO=paper`), so both sides compare the same windows.")
         self.w("The ratio divides the Python mean per step by the Rust full step's p50 and p99 from the same")
         self.w("run. With numpy's default (unstable) argsort, as the authors ran it, ties among equal")
         self.w("distances may make it choose other codes than Rust; the agreement column counts equal steps.")
@@ -487,7 +490,7 @@ class Report:
         if authors:
             h = max(authors)
             a = authors[h]
-            self.w(f"- **The authors' loop** on the same {h:g}-hour database: {a['mean_seconds']:.2f} s per step, "
+            self.w(f"- **The authors' loop** on the same {h:g}-hour database (in their audio layout): {a['mean_seconds']:.2f} s per step, "
                    f"{a.get('ratio_p50', 0):,.0f}× the Rust p50 and {a.get('ratio_p99', 0):,.0f}× its p99 of the same run.")
         b = self.out / "build"
         if (b / "build_db_time.json").exists():

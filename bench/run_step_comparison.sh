@@ -7,5 +7,5 @@ cd "$(dirname "$0")/.."
 DIR=${QPGESTURE_BENCH_EXPORT:-target/bench-data/matching_step}
 PY=${PYTHON:-models/.venv/bin/python}
 echo "machine: $(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p'); $(uptime)"
-QPGESTURE_BENCH_EXPORT="$DIR" QPGESTURE_BENCH_PLAIN=1 cargo bench --bench matching_step
+QPGESTURE_BENCH_AUDIO=paper QPGESTURE_BENCH_EXPORT="$DIR" QPGESTURE_BENCH_PLAIN=1 cargo bench --bench matching_step
 "$PY" bench/authors_loop.py "$DIR" "$@"

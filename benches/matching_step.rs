@@ -1,6 +1,9 @@
 //! One full matching step (DESIGN.md §6, §8) on a synthetic 4-hour database of the paper's sizes:
-//! 108,000 code positions in clips of 20–80, 512 codes, 9-symbol audio windows over a 102,400
-//! alphabet, 384-d text over deduplicated sentences, 16-d phase per frame, 135-d signatures.
+//! 108,000 code positions in clips of 20–80, 512 codes, 384-d text over deduplicated sentences,
+//! 16-d phase per frame, 135-d signatures, and audio windows laid out as
+//! `QPGESTURE_BENCH_AUDIO` says ([`AudioLayout`]): `default` (the default database's 16 tokens
+//! half a code apart, over 16 × 16 folded symbols) or `paper` (the authors' 9 code-centre tokens
+//! over 320 × 320 = 102,400 symbols).
 //! `QPGESTURE_BENCH_HOURS=H` (default 4) generates H hours instead: 27,000 positions per hour,
 //! the clips and the distinct sentences growing with it, everything else as at 4 hours; each size
 //! is deterministic, and 4 hours is the database the README's numbers were measured on.
@@ -15,7 +18,7 @@
 //! `QPGESTURE_BENCH_STEPS=N` times N steps instead; `QPGESTURE_BENCH_PLAIN=1` also times the
 //! plain data (the path without an index), for a before/after in one run.
 //!
-//! With `QPGESTURE_BENCH_EXPORT=DIR` it writes the database, the queries, the states the stream
+//! With `QPGESTURE_BENCH_EXPORT=DIR` (layout `paper` only) it writes the database, the queries, the states the stream
 //! passed through, Rust's choices and its timings to DIR as `.npy` / JSON, for
 //! `bench/authors_loop.py` (see bench/README.md). `bash bench/run_step_comparison.sh` runs both.
 //!
@@ -43,8 +46,6 @@ const POSITIONS_PER_HOUR: f64 = 3600.0 * 60.0 / CODE_FRAMES as f64;
 /// The default size, in hours: the database of bench/README.md.
 const DEFAULT_HOURS: f64 = 4.0;
 const CODES: usize = 512;
-const GROUP: u32 = 320;
-const WINDOW: usize = 9;
 const TEXT_DIM: usize = 384;
 const JOINTS: usize = 45;
 const SIGNATURE_DIM: usize = JOINTS * 3;
@@ -52,6 +53,41 @@ const TOPICS: usize = 64;
 const COMMON_SENTENCES: usize = 2_000;
 const QUERIES: usize = 256;
 const TIMED_STEPS: usize = 2_000;
+
+/// How the audio windows are laid out.
+#[derive(Debug, Clone, Copy)]
+struct AudioLayout {
+    name: &'static str,
+    /// Symbols per window.
+    window: usize,
+    /// Symbols between the windows of neighbouring positions (tokens a code).
+    shift: usize,
+    /// Codes per token group.
+    group: u32,
+}
+
+impl AudioLayout {
+    const DEFAULT: AudioLayout = AudioLayout {
+        name: "default",
+        window: 16,
+        shift: 2,
+        group: 16,
+    };
+    const PAPER: AudioLayout = AudioLayout {
+        name: "paper",
+        window: 9,
+        shift: 1,
+        group: 320,
+    };
+
+    fn from_env() -> AudioLayout {
+        match std::env::var("QPGESTURE_BENCH_AUDIO").as_deref() {
+            Err(_) | Ok("default") => AudioLayout::DEFAULT,
+            Ok("paper") => AudioLayout::PAPER,
+            Ok(other) => panic!("QPGESTURE_BENCH_AUDIO must be default or paper, not {other:?}"),
+        }
+    }
+}
 
 /// A draw from a Zipf-like law over `0..n` (weight 1 / (i + 1)^s), by inverse CDF.
 struct Zipf {
@@ -83,21 +119,22 @@ fn noise(rng: &mut ChaCha8Rng) -> f32 {
     (0..4).map(|_| rng.random::<f32>()).sum::<f32>() - 2.0
 }
 
-/// Audio symbols: each vq-wav2vec group's index drawn from a Zipf law over a shuffled group
-/// (skewed, as real token usage is), folded `g0 · 320 + g1`; with probability 0.2 the previous
-/// symbol repeats (slow speech, silence).
+/// Audio symbols: each group's index drawn from a Zipf law over a shuffled group (skewed, as
+/// real token usage is), folded `g0 · group + g1`; with probability 0.2 the previous symbol
+/// repeats (slow speech, silence).
 struct Tokens {
     zipf: Zipf,
+    group: u32,
     perm0: Vec<u32>,
     perm1: Vec<u32>,
 }
 
 impl Tokens {
     /// The law, from its own seed (the database and the queries share it).
-    fn new() -> Tokens {
+    fn new(group: u32) -> Tokens {
         let rng = &mut ChaCha8Rng::seed_from_u64(320);
         let perm = |rng: &mut ChaCha8Rng| {
-            let mut p: Vec<u32> = (0..GROUP).collect();
+            let mut p: Vec<u32> = (0..group).collect();
             for i in (1..p.len()).rev() {
                 p.swap(i, rng.random_range(0..=i));
             }
@@ -106,7 +143,8 @@ impl Tokens {
         let perm0 = perm(rng);
         let perm1 = perm(rng);
         Tokens {
-            zipf: Zipf::new(GROUP as usize, 1.0),
+            zipf: Zipf::new(group as usize, 1.0),
+            group,
             perm0,
             perm1,
         }
@@ -121,7 +159,7 @@ impl Tokens {
                 _ => {
                     let g0 = self.perm0[self.zipf.sample(rng)];
                     let g1 = self.perm1[self.zipf.sample(rng)];
-                    g0 * GROUP + g1
+                    g0 * self.group + g1
                 }
             };
             out.push(s);
@@ -149,6 +187,7 @@ struct Db {
     codes: Vec<u32>,
     clips: Vec<u32>,
     has_step: Vec<u8>,
+    audio: AudioLayout,
     audio_windows: Vec<u32>,
     sentences: Vec<u32>,
     sentence_embeddings: Vec<f32>,
@@ -175,15 +214,15 @@ struct Query {
 ///    last clip).
 /// 2. Codes: per clip a walk that stays on its code with probability 0.3 and otherwise draws
 ///    from a Zipf law (s = 0.8) over the shuffled 512 codes; frequencies are the code counts.
-/// 3. Audio: per clip a token stream of length L + 8 ([`Tokens`]); the window of position p is
-///    the stream at p..p+9 (the symbols at the code centres p−4..=p+4), as the builder slides it.
+/// 3. Audio: per clip a token stream of `shift` symbols a position ([`Tokens`]); the window of
+///    position p is the stream from `shift·p` on, `window` symbols, as the builder slides it.
 /// 4. Text: per position no words with probability 0.05; else the previous position's sentence
 ///    with probability 0.6; else one of 2,000 common sentences (Zipf, s = 1) with probability
 ///    0.25, else a new sentence. Embeddings as [`embedding`].
 /// 5. Phase: per clip and channel an amplitude (0.2–1.2, slowly varying) and a frequency
 ///    (0.5–3 Hz at 60 fps); frame values A·sin(2πS), A·cos(2πS).
 /// 6. Signatures: 45 joints × 3, a rest pose plus per-code offsets; joint heights are the y's.
-fn database(positions: usize) -> Db {
+fn database(positions: usize, audio: AudioLayout) -> Db {
     let mut rng = ChaCha8Rng::seed_from_u64(2023);
     // 1.
     let mut lengths = Vec::new();
@@ -203,7 +242,7 @@ fn database(positions: usize) -> Db {
         code_perm.swap(i, rng.random_range(0..=i));
     }
     let code_zipf = Zipf::new(CODES, 0.8);
-    let tokens = Tokens::new();
+    let tokens = Tokens::new(audio.group);
     let sentence_zipf = Zipf::new(COMMON_SENTENCES, 1.0);
     let topics: Vec<f32> = (0..TOPICS * TEXT_DIM).map(|_| noise(&mut rng)).collect();
 
@@ -211,7 +250,8 @@ fn database(positions: usize) -> Db {
         codes: Vec::with_capacity(positions),
         clips: Vec::with_capacity(positions),
         has_step: Vec::with_capacity(positions),
-        audio_windows: Vec::with_capacity(positions * WINDOW),
+        audio,
+        audio_windows: Vec::with_capacity(positions * audio.window),
         sentences: Vec::with_capacity(positions),
         sentence_embeddings: Vec::new(),
         first_frames: Vec::with_capacity(positions),
@@ -234,7 +274,7 @@ fn database(positions: usize) -> Db {
     };
     for (clip, &len) in lengths.iter().enumerate() {
         let mut code = code_perm[code_zipf.sample(&mut rng)];
-        let stream = tokens.stream(&mut rng, len + WINDOW - 1);
+        let stream = tokens.stream(&mut rng, audio.shift * len + audio.window - audio.shift);
         let mut sentence = NO_SENTENCE;
         for i in 0..len {
             if i > 0 && rng.random::<f32>() >= 0.3 {
@@ -244,7 +284,9 @@ fn database(positions: usize) -> Db {
             db.codes.push(code);
             db.clips.push(clip as u32);
             db.has_step.push(u8::from(i + STEP_CODES <= len));
-            db.audio_windows.extend_from_slice(&stream[i..i + WINDOW]);
+            let at = audio.shift * i;
+            db.audio_windows
+                .extend_from_slice(&stream[at..at + audio.window]);
             let u: f32 = rng.random();
             sentence = if u < 0.05 {
                 NO_SENTENCE
@@ -305,11 +347,11 @@ fn database(positions: usize) -> Db {
 /// Test speech from the same laws as the database (a fresh stream and fresh sentences).
 fn queries(db: &Db) -> Vec<Query> {
     let mut rng = ChaCha8Rng::seed_from_u64(2024);
-    let tokens = Tokens::new();
+    let tokens = Tokens::new(db.audio.group);
     let topics = &db.topics;
     (0..QUERIES)
         .map(|_| {
-            let audio = tokens.stream(&mut rng, WINDOW);
+            let audio = tokens.stream(&mut rng, db.audio.window);
             let mut text = vec![0.0; TEXT_DIM];
             embedding(&mut rng, topics, &mut text);
             Query { audio, text }
@@ -321,7 +363,7 @@ impl Db {
     fn parts(&self) -> MatchParts<'_> {
         MatchParts {
             codebook_size: CODES,
-            window: WINDOW,
+            window: self.audio.window,
             codes: &self.codes,
             clips: &self.clips,
             has_step: &self.has_step,
@@ -501,7 +543,7 @@ fn export(dir: &Path, db: &Db, data: &MatchData, queries: &[Query]) {
         dir,
         "audio_windows",
         "<u4",
-        &[p, WINDOW],
+        &[p, db.audio.window],
         &u32s(&db.audio_windows),
     );
     write_npy(dir, "sentences", "<u4", &[p], &u32s(&db.sentences));
@@ -535,7 +577,13 @@ fn export(dir: &Path, db: &Db, data: &MatchData, queries: &[Query]) {
     }
     let audio: Vec<u32> = queries.iter().flat_map(|q| q.audio.clone()).collect();
     let text: Vec<f32> = queries.iter().flat_map(|q| q.text.clone()).collect();
-    write_npy(dir, "q_audio", "<u4", &[QUERIES, WINDOW], &u32s(&audio));
+    write_npy(
+        dir,
+        "q_audio",
+        "<u4",
+        &[QUERIES, db.audio.window],
+        &u32s(&audio),
+    );
     write_npy(dir, "q_text", "<f4", &[QUERIES, TEXT_DIM], &f32s(&text));
     write_npy(dir, "q_prev", "<u4", &[QUERIES], &u32s(&prev));
     write_npy(
@@ -593,8 +641,9 @@ fn main() {
     // without timing anything.
     let benching = std::env::args().any(|a| a == "--bench");
     let (hours, positions) = size();
+    let audio = AudioLayout::from_env();
     let t = Instant::now();
-    let db = database(positions);
+    let db = database(positions, audio);
     let plain = MatchData::new(db.parts()).expect("match data");
     let built = t.elapsed().as_secs_f64();
     // What `Database::match_data` hands out: the sliding audio index and the compact text,
@@ -618,10 +667,13 @@ fn main() {
     println!(
         "synthetic database: {positions} positions in {} clips, {} frames ({frame_hours:.2} h at \
          60 fps), {codes_used} of {CODES} codes used, {sentences} distinct sentences, {with_words} \
-         positions with words; built in {built:.1} s; matcher index built in {index_s:.2} s, \
-         checked in {check_s:.2} s",
+         positions with words; audio layout {} ({} symbols a window, {} a position); built in \
+         {built:.1} s; matcher index built in {index_s:.2} s, checked in {check_s:.2} s",
         db.clip_count,
         data.frame_count(),
+        audio.name,
+        audio.window,
+        audio.shift,
     );
     println!(
         "memory: RSS {:.1} MB before the index, {:.1} MB after (+{:.1} MB); compact text {:.1} MB",
@@ -664,6 +716,11 @@ fn main() {
     }
     let export_dir = std::env::var_os("QPGESTURE_BENCH_EXPORT");
     if let Some(dir) = &export_dir {
+        assert!(
+            audio.name == "paper",
+            "QPGESTURE_BENCH_EXPORT is for bench/authors_loop.py, which reads the authors' \
+             layout: set QPGESTURE_BENCH_AUDIO=paper"
+        );
         export(Path::new(dir), &db, &data, &queries);
         println!("exported to {}", Path::new(dir).display());
     }
@@ -702,6 +759,8 @@ fn main() {
         let summary = serde_json::json!({
             "hours": hours,
             "positions": positions,
+            "audio_layout": audio.name,
+            "audio_window": audio.window,
             "clips": db.clip_count,
             "frames": data.frame_count(),
             "frame_hours": frame_hours,

@@ -3,8 +3,8 @@
 #
 #   scripts/ablation.sh [OUT_DIR]          (default: out/ablation, ignored by git)
 #
-# Synthetic speaker: 32 one-minute takes of seed 1 (take i depends only on (seed, i), so takes
-# 0..23 are the default corpus; 24..31 are held out), a database of the 24 training takes built as
+# Synthetic speaker: 48 one-minute takes of seed 1 (take i depends only on (seed, i), so takes
+# 0..23 are the default corpus; 24..47 are held out), a database of the 24 training takes built as
 # scripts/setup.sh builds the default one (default models, --mirror --audio-features), gestures
 # for each held-out take under six conditions, the held-out takes through the VQ-VAE and back
 # (`models reconstruct`, the decoding ceiling), `qpgesture eval` per condition.
@@ -33,7 +33,7 @@ conditions=(full no_audio no_text no_phase cosine mismatched)
 declare -A cond_flags=([full]="" [no_audio]="--no-audio" [no_text]="--no-text" [no_phase]="--no-phase"
                        [cosine]="--audio-metric cosine" [mismatched]="--mismatched")
 n_train=24
-n_test=8
+n_test=24
 
 die() { printf '\nablation: %s\n' "$*" >&2; exit 1; }
 banner() { printf '\n==> %s\n' "$*"; }
@@ -145,7 +145,7 @@ do_synth() {
 stage "synthetic corpus ($((n_train + n_test)) takes, $n_train train + $n_test held out)" "$corpus_all" do_synth
 
 do_default_check() {
-  # takes 0..23 of the 32-take corpus against the 24-minute default corpus, file by file
+  # takes 0..23 of the 48-take corpus against the 24-minute default corpus, file by file
   rm -rf "$syn/default.tmp"
   "$bin" synth-corpus --out "$syn/default.tmp" --seed 1 --minutes 24
   "$py" - "$syn/default.tmp/corpus.json" "$corpus_all/corpus.json" >"$syn/default_check.json.tmp" <<'EOF'

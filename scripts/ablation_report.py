@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import re
@@ -276,6 +277,42 @@ def table(evals: dict[str, dict], rules: bool) -> tuple[list[str], dict[str, set
     return lines, used
 
 
+def margins(evals: dict[str, dict]) -> list[str]:
+    """How far each condition's audio appropriateness above control lies from the mismatched
+    baseline's, with the binomial standard error of the shares (the control, an average over
+    100 shuffles, varies far less and is left out)."""
+    def get(ev, key):
+        v, _ = lookup(ev, [f"speech.generated.pooled.audio_appropriateness.{key}"])
+        return float(v) if v is not None else None
+
+    base = evals.get("mismatched")
+    if base is None:
+        return []
+    b_above, b_share, b_n = (get(base, k) for k in ("above_control", "share", "beats"))
+    if None in (b_above, b_share, b_n) or b_n == 0:
+        return []
+    b_var = b_share * (1 - b_share) / b_n
+    rows = []
+    for cond, label in CONDITIONS:
+        ev = evals.get(cond)
+        if ev is None or cond in ("mismatched", "reconstruction"):
+            continue
+        above, share, n = (get(ev, k) for k in ("above_control", "share", "beats"))
+        if None in (above, share, n) or n == 0:
+            continue
+        d = above - b_above
+        se = math.sqrt(share * (1 - share) / n + b_var)
+        rows.append(f"| {label} | {above:+.3f} | {d:+.3f} | {se:.3f} | "
+                    f"{d - 1.96 * se:+.3f} to {d + 1.96 * se:+.3f} |")
+    if not rows:
+        return []
+    return ["Audio appropriateness above control against the mismatched baseline "
+            f"({b_above:+.3f}), computed here from the JSONs above: the difference, its standard "
+            "error (binomial, of the two shares over their beats) and a 95 % interval.", "",
+            "| condition | above control | minus mismatched | standard error | 95 % interval |",
+            "|---|---:|---:|---:|---:|"] + rows + [""]
+
+
 def read_evals(d: Path) -> dict[str, dict]:
     return {c: load_eval(d / f"{c}.json") for c, _ in CONDITIONS if (d / f"{c}.json").exists()}
 
@@ -309,6 +346,8 @@ def report(out_dir: Path, doc: Path, png_dir: Path, command: str) -> Path:
             continue
         lines, used = table(evals, rules)
         L += lines + [""]
+        if rules:
+            L += margins(evals)
         diag = out_dir / "synth" / "beat_diagnostics.md"
         if rules and diag.exists():
             L += ["### Where the beats get lost", "",
@@ -347,8 +386,9 @@ def report(out_dir: Path, doc: Path, png_dir: Path, command: str) -> Path:
             L += [captions.get(p, p), "", f"![{p}]({rel}/{p})", ""]
         L += ["Only the synthetic speaker is plotted: plots of the licensed take (its words, its "
               "motion's statistics) stay in the output folder.", ""]
+    n_train, n_all = synth_split(out_dir)
     L += ["## Commands", "", "What the driver runs, per stage (OUT is its output folder):", "", "```sh",
-          "qpgesture synth-corpus --out OUT/synth/corpus --seed 1 --minutes 32 --takes 32   # then takes 24..31 -> OUT/synth/test",
+          f"qpgesture synth-corpus --out OUT/synth/corpus --seed 1 --minutes {n_all} --takes {n_all}   # then takes {n_train}..{n_all - 1} -> OUT/synth/test",
           "qpgesture models reconstruct TEST/T.bvh --models MODELS --out reconstruction/   # the natural take through the VQ-VAE",
           "qpgesture build-db --corpus OUT/synth/corpus --mirror --audio-features --out OUT/synth/db.qpgdb",
           "qpgesture generate --audio T.wav --words T.json --db DB --models MODELS --seed 0 [FLAGS] --out COND/T.bvh --codes COND/T.codes.json",
@@ -373,10 +413,19 @@ def report(out_dir: Path, doc: Path, png_dir: Path, command: str) -> Path:
     return doc
 
 
+def synth_split(out_dir: Path) -> tuple[int, int]:
+    """(training takes, all takes) of the synthetic study: the takes left in the corpus folder
+    and those moved to the test folder."""
+    syn = out_dir / "synth"
+    n_train = len(list((syn / "corpus").glob("*.bvh")))
+    return n_train, n_train + len(list((syn / "test").glob("*.bvh")))
+
+
 def _synth_blurb(out_dir: Path) -> str:
-    s = ("The synthetic speaker, seed 1: 32 one-minute takes; takes 0..23 (the default corpus) "
-         "make the database (default models, `--mirror --audio-features`), takes 24..31 are the "
-         "test input (their WAV and words) and the natural motion.")
+    n_train, n_all = synth_split(out_dir)
+    s = (f"The synthetic speaker, seed 1: {n_all} one-minute takes; takes 0..{n_train - 1} (the "
+         "default corpus) make the database (default models, `--mirror --audio-features`), takes "
+         f"{n_train}..{n_all - 1} are the test input (their WAV and words) and the natural motion.")
     ov = out_dir / "synth" / "sentence_overlap.json"
     if ov.exists():
         o = json.loads(ov.read_text())
@@ -387,7 +436,7 @@ def _synth_blurb(out_dir: Path) -> str:
     if dc.exists():
         d = json.loads(dc.read_text())
         s += (f" Check: {d['identical']} of the default corpus's {d['default_files']} files are "
-              f"byte-identical in the 32-take corpus" + (f"; differing: {d['different']}." if d["different"] else "."))
+              f"byte-identical in the {n_all}-take corpus" + (f"; differing: {d['different']}." if d["different"] else "."))
     return s
 
 

@@ -6,8 +6,9 @@
 # 1. The matching step on the synthetic databases of benches/matching_step.rs at 0.25, 1, 4 and
 #    16 hours (p50 / p99 / mean of 2,000 steps; full, audio only, text only), the index's build
 #    time and size, and the plain path (no index) at 4 hours.
-# 2. The authors' loop (bench/authors_loop.py) on the exported 4-hour and 0.25-hour databases,
-#    beside the Rust step of the same run, with the ratio.
+# 2. The authors' loop (bench/authors_loop.py) on the exported 4-hour and 0.25-hour databases in
+#    their audio layout (9 code-centre symbols over 320 x 320), beside the Rust step on the same
+#    export, with the ratio.
 # 3. Build throughput: `synth-corpus` (10 minutes, seed 1) and then `build-db` with the default
 #    models as scripts/setup.sh builds the default database (--mirror --audio-features), timed
 #    separately.
@@ -102,16 +103,20 @@ load build after
 
 echo "==> 1, 2. the matching step by database size; the authors' loop"
 for h in "${hours[@]}"; do
+  # The default database's audio layout (16 symbols a window); the authors' comparison below runs
+  # on their layout (9 code-centre symbols over 320 x 320), exported for bench/authors_loop.py.
   envs=(QPGESTURE_BENCH_HOURS="$h" QPGESTURE_BENCH_STEPS="$steps" QPGESTURE_BENCH_JSON="$out/bench/step_${h}h.json")
   if [ "$h" = "$plain_at" ]; then envs+=(QPGESTURE_BENCH_PLAIN=1); fi
-  for s in "${py_sizes[@]}"; do
-    if [ "$h" = "$s" ]; then envs+=(QPGESTURE_BENCH_EXPORT="$export_root/${h}h"); fi
-  done
   load "step ${h} h" before
   run "step ${h} h" env "${envs[@]}" cargo bench --quiet --bench matching_step -- none 2>&1 | tee "$out/bench/step_${h}h.log"
   load "step ${h} h" after
   for s in "${py_sizes[@]}"; do
     if [ "$h" = "$s" ]; then
+      load "step ${h} h, authors' layout" before
+      run "step ${h} h, authors' layout" env QPGESTURE_BENCH_AUDIO=paper QPGESTURE_BENCH_HOURS="$h" \
+        QPGESTURE_BENCH_STEPS="$steps" QPGESTURE_BENCH_JSON="$out/bench/paper_${h}h.json" \
+        QPGESTURE_BENCH_EXPORT="$export_root/${h}h" cargo bench --quiet --bench matching_step -- none 2>&1 \
+        | tee "$out/bench/paper_${h}h.log"
       load "authors ${h} h" before
       run "authors ${h} h" "$py" bench/authors_loop.py "$export_root/${h}h" --steps "$py_steps" --max-seconds 60 \
         --json "$out/authors/authors_${h}h.json" 2>&1 | tee "$out/authors/authors_${h}h.log"

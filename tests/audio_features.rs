@@ -125,14 +125,14 @@ fn ramp(frames: usize, bands: usize) -> Vec<f32> {
 fn the_vector_averages_the_frames_nearest_each_window_time() {
     let spec = AudioFeatureSpec::from_settings(&settings(1.0, 2.0)).expect("spec");
     let b = spec.bands();
-    assert_eq!((b, spec.window(), spec.dim()), (24, 9, 216));
+    assert_eq!((b, spec.window(), spec.dim()), (24, 16, 384));
     let frames = ramp(1000, b);
     let mut v = vec![0.0; spec.dim()];
-    // Centre 2.0 s: window times 2 ± k·8/60 s; the middle one is nearest frame
-    // (2.0 · 16000 − 200) / 160 = 198.75 → 199.
+    // Centre 2.0 s: the default window's times 2 + (k − 7.5)/2 · 8/60 s, k = 0..16 (half a code
+    // apart); each nearest frame is (time · 16000 − 200) / 160, rounded.
     spec.vector(&frames, 2.0, &mut v).expect("vector");
-    for (slot, k) in v.chunks_exact(b).zip(-4i64..=4) {
-        let time = 2.0 + k as f64 * 8.0 / 60.0;
+    for (slot, k) in v.chunks_exact(b).zip(0..16) {
+        let time = 2.0 + (f64::from(k) - 7.5) / 2.0 * 8.0 / 60.0;
         let nearest = ((time * 16000.0 - 200.0) / 160.0).round();
         for (band, &x) in slot.iter().enumerate() {
             // The mean of frames nearest−2 ..= nearest+2 is the nearest's value; then (x − 1)/2.

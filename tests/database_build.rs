@@ -90,19 +90,21 @@ fn a_synthetic_corpus_builds_into_a_consistent_database() {
         assert_eq!(p.has_step[i] != 0, full, "position {i}");
     }
 
-    // Audio: the window's middle symbol is the token at the code centre; the first position's
-    // window reaches before the audio and clamps to token 0.
+    // Audio: the first position's window reaches before the audio and clamps to token 0.
     let first_take = dir.join(format!("{}.wav", h.takes[0].name));
     let (samples, _) = qpgesture::corpus::read_wav(&first_take).expect("wav");
     let tokens = models.audio.quantize(&samples).expect("tokens");
     let sym = |t: usize| models.audio.symbol(&tokens[t]).expect("symbol") as u32;
     let ap = models.audio.params();
+    // The default window: 16 tokens half a code apart, ±3.75 codes around the code centre; its
+    // 9th is a quarter code after the centre.
     let w = h.counts.window;
-    assert_eq!(w, 9);
+    assert_eq!(w, 16);
     let clip0 = &h.takes[0].clips[0];
     let centre = (clip0.first_frame as f64 + 4.0) / 60.0;
-    let token = ((centre * 16000.0 - ap.receptive_field as f64 / 2.0) / ap.hop as f64).round();
-    assert_eq!(p.audio_windows[4], sym(token.max(0.0) as usize));
+    let time = centre + 0.25 * 8.0 / 60.0;
+    let token = ((time * 16000.0 - ap.receptive_field as f64 / 2.0) / ap.hop as f64).round();
+    assert_eq!(p.audio_windows[8], sym(token.max(0.0) as usize));
     if clip0.first_frame == 0 {
         assert_eq!(p.audio_windows[0], sym(0));
     }
@@ -437,15 +439,16 @@ fn the_command_line_adds_audio_features_on_request() {
     let db = Database::open(&out).expect("open");
     let h = db.header();
     assert!(h.settings.audio_features.is_some());
-    assert_eq!(h.counts.audio_feature_dim, 216);
+    // 24 bands at each of the default window's 16 times.
+    assert_eq!(h.counts.audio_feature_dim, 384);
     assert_eq!(
         db.parts().audio_features.map(<[f32]>::len),
-        Some(216 * h.counts.positions)
+        Some(384 * h.counts.positions)
     );
     let help = std::process::Command::new(exe)
         .args(["build-db", "--help"])
         .output()
         .expect("run qpgesture");
     let help = String::from_utf8_lossy(&help.stdout);
-    assert!(help.contains("864 bytes per position"), "{help}");
+    assert!(help.contains("1,536 bytes per position"), "{help}");
 }

@@ -84,7 +84,9 @@ fn a_missing_take_is_refused_with_its_name() {
 #[test]
 fn two_takes_of_one_name_are_refused_before_anything_is_written() {
     let corpus = synth_common::right_handed();
-    let take = corpus.dir.join(format!("{}.bvh", corpus.manifest.takes[0].name));
+    let take = corpus
+        .dir
+        .join(format!("{}.bvh", corpus.manifest.takes[0].name));
     let other = tempfile::tempdir().expect("temp dir");
     let copy = other.path().join(take.file_name().expect("file name"));
     std::fs::copy(&take, &copy).expect("copy");

@@ -9,7 +9,13 @@ padding: `T = floor((N - 400) / 160) + 1`, none below 400 samples):
    normalisation, librosa's defaults), `log(1e-6 + mel)`;
 3. per-dimension standardisation `(x - mean) / std` with corpus constants baked in;
 4. two groups, mel bands 0-39 and 40-79 (the low and the high half of the spectrum), each
-   quantized to the nearest of 320 k-means centroids (squared Euclidean distance; ArgMin).
+   quantized to the nearest of K k-means centroids (squared Euclidean distance; ArgMin).
+
+K is 16 by default, not vq-wav2vec's 320: the matcher compares windows of folded token pairs by
+Levenshtein distance, which only counts exact symbol matches. With 320 × 320 symbols a window
+shares one or two symbols with its nearest database window; with 16 × 16 the distance ranks
+windows by how alike they sound, and the synthetic speaker's gestures follow the speech more
+closely (docs/EVALUATION.md). `--codes 320` gives the paper's size.
 
 `fit-mel-pq` fits the constants and centroids on corpus speech (training-tensors `audio`, or
 WAV files), holds the last 10 % of every take out and reports codebook usage and perplexity per
@@ -34,7 +40,7 @@ N_FFT = 512
 N_MELS = 80
 F_MIN, F_MAX = 0.0, 8000.0
 EPS = 1e-6
-K = 320
+K = 16
 SPLITS = [(0, 40), (40, 80)]
 
 
@@ -173,7 +179,7 @@ def fit(audio: apq.AudioSet, out: Path, seed: int = 0, val_fraction: float = 0.1
         metrics=metrics,
         notes="log-mel (25 ms Hann, 10 ms hop, 80 Slaney mels 0-8 kHz, log(1e-6 + x)), "
               "standardised per band with training constants, product-quantized as mel bands "
-              "0-39 and 40-79, 320 k-means centroids each; all in the graph.",
+              f"0-39 and 40-79, {k} k-means centroids each; all in the graph.",
         probe=probe)
     return metrics
 

@@ -90,7 +90,7 @@ def test_cli_commands_registered():
 
     p = cli.build_parser()
     a = p.parse_args(["fit-mel-pq", "--wav", "x.wav", "--out", "o", "--seed", "2"])
-    assert a.seed == 2 and a.codes == 320 and a.func.__module__.endswith("audio_melpq")
+    assert a.seed == 2 and a.codes == 16 and a.func.__module__.endswith("audio_melpq")
     a = p.parse_args(["fit-oww-kmeans", "--tensors", "t.safetensors", "--out", "o"])
     assert a.func.__module__.endswith("audio_oww")
     a = p.parse_args(["export-vq-wav2vec", "--checkpoint", "c.pt", "--out", "o"])

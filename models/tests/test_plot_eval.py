@@ -195,6 +195,23 @@ def test_report_copies_the_numbers_exactly(tmp_path):
     assert "| synthetic corpus | 11.0 |" in text  # the last timing of a rerun stage
 
 
+def test_margins_against_the_mismatched_baseline():
+    rep = _report_module()
+
+    def ev(share, above, beats):
+        app = {"share": share, "above_control": above, "beats": beats}
+        text = json.dumps({"speech": {"generated": {"pooled": {"audio_appropriateness": app}}}})
+        return json.loads(text, parse_float=str)
+
+    lines = rep.margins({"full": ev(0.5, 0.2, 100), "no_text": ev(0.5, 0.05, 100),
+                         "mismatched": ev(0.5, 0.05, 100)})
+    # difference 0.15, standard error sqrt(2 * 0.25 / 100) = 0.0707, 1.96 of it 0.1386
+    assert "| full system | +0.200 | +0.150 | 0.071 | +0.011 to +0.289 |" in lines
+    assert "| without text | +0.050 | +0.000 | 0.071 | -0.139 to +0.139 |" in lines
+    assert not any(ln.startswith("| mismatched") for ln in lines)
+    assert rep.margins({"full": ev(0.5, 0.2, 100)}) == []
+
+
 def test_sentence_overlap_and_speed_hist_finder(tmp_path):
     rep = _report_module()
     train, test, plots = tmp_path / "train", tmp_path / "test", tmp_path / "plots"

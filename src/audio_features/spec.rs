@@ -1,7 +1,7 @@
 //! The per-position audio feature vector: one definition for the database build and the engine.
 
 use super::config::MelConfig;
-use crate::database::build::sampling::{offset_time, window_offsets};
+use crate::database::build::sampling::offset_time;
 use crate::database::Settings;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -39,7 +39,7 @@ impl Default for AudioFeatureSettings {
 /// What the engine needs to turn test audio into the database's feature vectors.
 ///
 /// `vector(frames, centre)`: for each time of the position's audio window (the token window's
-/// times, [`window_offsets`] codes from `centre`), the mean of the log-mel frames within
+/// times, [`Settings::audio_window_offsets`] codes from `centre`), the mean of the log-mel frames within
 /// `span_frames` of the frame centred nearest it (indices clamped to the frames there are),
 /// standardised per band with the corpus statistics, the window's times one after another
 /// (`window × bands` numbers).
@@ -53,7 +53,7 @@ impl Default for AudioFeatureSettings {
 pub struct AudioFeatureSpec {
     mel: MelConfig,
     span: usize,
-    offsets: Vec<i64>,
+    offsets: Vec<f64>,
     mean: Vec<f32>,
     std: Vec<f32>,
 }
@@ -99,12 +99,7 @@ impl AudioFeatureSpec {
         Ok(AudioFeatureSpec {
             mel: features.mel.clone(),
             span: features.span_frames,
-            offsets: window_offsets(
-                settings.audio_codes_before,
-                settings.audio_codes_after,
-                settings.audio_stride_codes,
-            )
-            .collect(),
+            offsets: settings.audio_window_offsets().collect(),
             mean: Vec::new(),
             std: Vec::new(),
         })
@@ -133,14 +128,14 @@ impl AudioFeatureSpec {
     /// the last frame its latest window time averages. At the end of a stream, fewer will do
     /// (the vector clamps to the last frame, as the build does at a take's end).
     pub fn frames_needed_until(&self, centre: f64) -> usize {
-        let last = self.offsets.last().copied().unwrap_or(0);
+        let last = self.offsets.last().copied().unwrap_or(0.0);
         self.mel.nearest_frame(offset_time(centre, last)) + self.span + 1
     }
 
     /// The first frame the vector at `centre` reads: a stream whose later centres are all at
     /// least `centre` may drop the frames before it (see [`Self::vector_in`]).
     pub fn first_frame_needed(&self, centre: f64) -> usize {
-        let first = self.offsets.first().copied().unwrap_or(0);
+        let first = self.offsets.first().copied().unwrap_or(0.0);
         self.mel
             .nearest_frame(offset_time(centre, first))
             .saturating_sub(self.span)

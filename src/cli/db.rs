@@ -1,7 +1,10 @@
 //! `qpgesture build-db` and `qpgesture db info`: thin adapters over [`crate::database`].
 
 use crate::audio_features::AudioFeatureSettings;
-use crate::database::{self, BuildOptions, BuildSummary, Database, Settings};
+use crate::database::{
+    self, BuildOptions, BuildSummary, Database, Settings, DEFAULT_SAMPLES_PER_CODE,
+    DEFAULT_WINDOW_SAMPLES,
+};
 use crate::models::{default_dir, ModelSet, SessionConfig};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -23,10 +26,17 @@ pub struct BuildDbArgs {
     #[arg(long)]
     pub mirror: bool,
     /// Add per-position log-mel audio features, for the cosine audio ablation. They cost
-    /// 24 bands × 9 window times × 4 bytes = 864 bytes per position: about 93 MB per 4 hours of
-    /// takes (twice that with --mirror).
+    /// 24 bands × the window's times × 4 bytes: 1,536 bytes per position with the default 16,
+    /// about 166 MB per 4 hours of takes (twice that with --mirror).
     #[arg(long)]
     pub audio_features: bool,
+    /// Audio tokens in each position's window, centred on the code centre (the paper's window:
+    /// 9 with one a code, the code centres ±4 codes).
+    #[arg(long, default_value_t = DEFAULT_WINDOW_SAMPLES as u8, value_parser = clap::value_parser!(u8).range(1..=64))]
+    pub audio_window: u8,
+    /// Audio tokens per code in the window: 1 samples every code, 2 every half code.
+    #[arg(long, default_value_t = DEFAULT_SAMPLES_PER_CODE as u8, value_parser = clap::value_parser!(u8).range(1..=8))]
+    pub audio_samples_per_code: u8,
     /// Threads inside each model session.
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
@@ -57,6 +67,8 @@ pub fn run_build(args: BuildDbArgs) -> crate::Result<ExitCode> {
     let options = BuildOptions {
         settings: Settings {
             mirror: args.mirror,
+            audio_window_samples: usize::from(args.audio_window),
+            audio_samples_per_code: usize::from(args.audio_samples_per_code),
             audio_features: args.audio_features.then(AudioFeatureSettings::default),
             ..Settings::default()
         },

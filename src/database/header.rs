@@ -2,6 +2,7 @@
 
 use super::format::SectionEntry;
 use crate::audio_features::AudioFeatureSettings;
+use crate::matching::levenshtein::MAX_QUERY_LEN;
 use serde::{Deserialize, Serialize};
 
 /// The `format` value of every header.
@@ -10,11 +11,14 @@ pub const FORMAT_NAME: &str = "qpgesture-db";
 /// How the per-position features were sampled (DESIGN.md §5).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Settings {
-    /// Audio window: tokens sampled at the code centres from `audio_codes_before` codes before
-    /// to `audio_codes_after` codes after the position's code, every `audio_stride_codes` codes.
-    pub audio_codes_before: usize,
-    pub audio_codes_after: usize,
-    pub audio_stride_codes: usize,
+    /// Audio window: `audio_window_samples` tokens, `1 / audio_samples_per_code` codes apart,
+    /// centred on the position's code centre (see [`Self::audio_window_offsets`]). Databases
+    /// written before these settings existed sampled the 9 code centres from 4 codes before to
+    /// 4 after (their headers said so with fields now ignored).
+    #[serde(default = "nine")]
+    pub audio_window_samples: usize,
+    #[serde(default = "one")]
+    pub audio_samples_per_code: usize,
     /// Text context: the words whose centre lies within this many codes of the code centre.
     pub text_radius_codes: usize,
     /// Copies of a code decoded for its signature.
@@ -32,9 +36,8 @@ pub struct Settings {
 impl Default for Settings {
     fn default() -> Self {
         Settings {
-            audio_codes_before: 4,
-            audio_codes_after: 4,
-            audio_stride_codes: 1,
+            audio_window_samples: DEFAULT_WINDOW_SAMPLES,
+            audio_samples_per_code: DEFAULT_SAMPLES_PER_CODE,
             text_radius_codes: 3,
             signature_run: 30,
             clip_gap: crate::corpus::export::CLIP_GAP,
@@ -45,11 +48,49 @@ impl Default for Settings {
 }
 
 impl Settings {
+    /// Refuses an audio window the matcher cannot compare (empty, or longer than the
+    /// Levenshtein fast path's query) or with no samples a code.
+    pub fn check(&self) -> crate::Result<()> {
+        let n = self.audio_window_samples;
+        if n == 0 || n > MAX_QUERY_LEN || self.audio_samples_per_code == 0 {
+            return Err(crate::Error::invalid(format!(
+                "audio window of {n} samples, {} a code: it takes 1 to {MAX_QUERY_LEN} samples and at least one a code",
+                self.audio_samples_per_code
+            )));
+        }
+        Ok(())
+    }
+
     /// Audio symbols per window.
     pub fn window(&self) -> usize {
-        let stride = self.audio_stride_codes.max(1);
-        self.audio_codes_before / stride + self.audio_codes_after / stride + 1
+        self.audio_window_samples
     }
+
+    /// The audio window's sample offsets from the code centre, in codes, ascending:
+    /// `(j − (n − 1) / 2) / s` for `j` in `0..n` (n samples, s a code). 9 and 1: the code
+    /// centres from −4 to +4; 16 and 2: −3.75 to +3.75 in half codes.
+    pub fn audio_window_offsets(&self) -> impl Iterator<Item = f64> {
+        let n = self.audio_window_samples;
+        let per_code = self.audio_samples_per_code.max(1) as f64;
+        let middle = (n as f64 - 1.0) / 2.0;
+        (0..n).map(move |j| (j as f64 - middle) / per_code)
+    }
+}
+
+/// A new database's audio window (DESIGN.md §5: "the window width and sampling are
+/// settings"): 16 tokens half a code apart, ±3.75 codes around the code centre. With the 9 code
+/// centres alone, a window shares one or two symbols with its nearest database window and the
+/// Levenshtein rank says little about where the speech's stresses fall (docs/EVALUATION.md).
+/// 16 is the widest window the sliding pass takes (u16 lanes).
+pub const DEFAULT_WINDOW_SAMPLES: usize = 16;
+pub const DEFAULT_SAMPLES_PER_CODE: usize = 2;
+
+fn nine() -> usize {
+    9
+}
+
+fn one() -> usize {
+    1
 }
 
 /// One model the database was built with: its role and the sha256 its card gives.

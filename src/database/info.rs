@@ -64,11 +64,9 @@ fn write_info(o: &mut String, db: &Database) -> fmt::Result {
     let s = &h.settings;
     writeln!(
         o,
-        "settings  audio window {} symbols ({} codes before, {} after, every {}); text ±{} codes; signature run {}; clip gap {} s; mirror {}",
+        "settings  audio window {} symbols ({} a code, centred); text ±{} codes; signature run {}; clip gap {} s; mirror {}",
         c.window,
-        s.audio_codes_before,
-        s.audio_codes_after,
-        s.audio_stride_codes,
+        s.audio_samples_per_code,
         s.text_radius_codes,
         s.signature_run,
         s.clip_gap,

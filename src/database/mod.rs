@@ -18,6 +18,9 @@ pub mod write;
 
 pub use build::{build, BuildOptions, BuildSummary};
 pub use default::default_path;
-pub use header::{ClipEntry, Counts, Header, ModelHash, Settings, TakeEntry};
+pub use header::{
+    ClipEntry, Counts, Header, ModelHash, Settings, TakeEntry, DEFAULT_SAMPLES_PER_CODE,
+    DEFAULT_WINDOW_SAMPLES,
+};
 pub use load::Database;
 pub use write::{write, Contents};

@@ -2,9 +2,9 @@
 //!
 //! Step `k` emits codes `4k..4k+4`, frames `32k..32k+32` from the start of the speech. It is
 //! matched at its first code, exactly as a database position is sampled (DESIGN.md §5,
-//! [`sampling`]): the audio window is the tokens nearest the code centres from
-//! `audio_codes_before` codes before to `audio_codes_after` codes after the code centre
-//! `(32k + 4) / 60` s, and the text context is the words whose centre lies within
+//! [`sampling`]): the audio window is the tokens nearest the window times
+//! ([`Settings::audio_window_offsets`](crate::database::Settings::audio_window_offsets)) around
+//! the code centre `(32k + 4) / 60` s, and the text context is the words whose centre lies within
 //! `text_radius_codes` codes of it.
 //!
 //! The planner is fed tokens (already folded into symbols) and words in pieces of any size. A
@@ -37,15 +37,9 @@ impl PlanConfig {
 
     /// The window's token indices for a step centred at `centre`, before end-of-speech clamping.
     fn window_tokens(&self, centre: f64) -> impl Iterator<Item = usize> + '_ {
-        let s = &self.settings;
-        sampling::window_times(
-            centre,
-            s.audio_codes_before,
-            s.audio_codes_after,
-            s.audio_stride_codes,
-        )
-        .into_iter()
-        .map(|t| sampling::token_at(t, &self.audio, usize::MAX))
+        sampling::window_times(centre, &self.settings)
+            .into_iter()
+            .map(|t| sampling::token_at(t, &self.audio, usize::MAX))
     }
 
     /// Seconds around a code centre whose words make its context.
@@ -56,9 +50,7 @@ impl PlanConfig {
     /// How far past its centre a step's window reaches: the algorithmic look-ahead of matching,
     /// in seconds (the last window time plus the rest of its token's receptive field).
     pub fn lookahead_seconds(&self) -> f64 {
-        let s = &self.settings;
-        let stride = s.audio_stride_codes.max(1);
-        let after = (s.audio_codes_after / stride * stride) as f64 * CODE_SECONDS;
+        let after = self.settings.audio_window_offsets().last().unwrap_or(0.0) * CODE_SECONDS;
         after + self.audio.receptive_field as f64 / 2.0 / f64::from(self.audio.sample_rate)
     }
 }

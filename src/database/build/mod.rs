@@ -111,6 +111,7 @@ pub fn build(
     progress: &ProgressBar,
 ) -> Result<Contents> {
     let settings = &options.settings;
+    settings.check()?;
     let takes_found = discover_usable(dir)?;
     let vq = models.vqvae_encoder.params();
     if vq.downsample != CODE_FRAMES {
@@ -220,12 +221,7 @@ fn add_variant(
             b.velocity_last
                 .extend_from_slice(&v.velocity[f + CODE_FRAMES - 1]);
             let centre = sampling::code_centre(f);
-            for t in sampling::window_times(
-                centre,
-                settings.audio_codes_before,
-                settings.audio_codes_after,
-                settings.audio_stride_codes,
-            ) {
+            for t in sampling::window_times(centre, settings) {
                 b.audio_windows
                     .push(take.symbols[sampling::token_at(t, audio, take.symbols.len())]);
             }

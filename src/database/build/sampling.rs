@@ -4,6 +4,7 @@
 //! Times are in seconds from the take's start.
 
 use crate::corpus::Word;
+use crate::database::Settings;
 use crate::models::{AudioParams, PHASE_WINDOW};
 
 /// Seconds per code (8 frames at 60 fps).
@@ -29,25 +30,17 @@ pub fn token_at(time: f64, params: &AudioParams, tokens: usize) -> usize {
     }
 }
 
-/// The window's sample times around `centre`: from `before` codes before to `after` codes after,
-/// every `stride` codes.
-pub fn window_times(centre: f64, before: usize, after: usize, stride: usize) -> Vec<f64> {
-    window_offsets(before, after, stride)
+/// The audio window's sample times around `centre` ([`Settings::audio_window_offsets`]).
+pub fn window_times(centre: f64, settings: &Settings) -> Vec<f64> {
+    settings
+        .audio_window_offsets()
         .map(|offset| offset_time(centre, offset))
         .collect()
 }
 
-/// The window's offsets from its centre, in codes: the multiples of `stride` from `before`
-/// codes before to `after` codes after.
-pub fn window_offsets(before: usize, after: usize, stride: usize) -> impl Iterator<Item = i64> {
-    let stride = stride.max(1) as i64;
-    let (b, a) = (before as i64 / stride, after as i64 / stride);
-    (-b..=a).map(move |j| j * stride)
-}
-
 /// The time `offset` codes from `centre`.
-pub fn offset_time(centre: f64, offset: i64) -> f64 {
-    centre + offset as f64 * CODE_SECONDS
+pub fn offset_time(centre: f64, offset: f64) -> f64 {
+    centre + offset * CODE_SECONDS
 }
 
 /// The words whose centre lies within `radius` seconds of `centre`, joined by spaces; `None`
@@ -94,13 +87,52 @@ mod tests {
         assert_eq!(token_at(50.0, &p, 100), 99);
     }
 
+    fn settings(samples: usize, per_code: usize) -> Settings {
+        Settings {
+            audio_window_samples: samples,
+            audio_samples_per_code: per_code,
+            ..Settings::default()
+        }
+    }
+
     #[test]
-    fn the_window_spans_four_codes_each_side() {
-        let t = window_times(1.0, 4, 4, 1);
+    fn nine_samples_a_code_apart_are_the_code_centres_four_each_side() {
+        let t = window_times(1.0, &settings(9, 1));
         assert_eq!(t.len(), 9);
         assert!((t[0] - (1.0 - 4.0 * CODE_SECONDS)).abs() < 1e-12);
         assert!((t[4] - 1.0).abs() < 1e-12);
-        assert_eq!(window_times(1.0, 4, 4, 2).len(), 5);
+        assert!((t[8] - (1.0 + 4.0 * CODE_SECONDS)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_default_window_is_sixteen_half_codes_centred_on_the_code() {
+        let s = Settings::default();
+        let t = window_times(1.0, &s);
+        assert_eq!((t.len(), s.window()), (16, 16));
+        assert!((t[0] - (1.0 - 3.75 * CODE_SECONDS)).abs() < 1e-12);
+        assert!((t[1] - (1.0 - 3.25 * CODE_SECONDS)).abs() < 1e-12);
+        assert!((t[7] - (1.0 - 0.25 * CODE_SECONDS)).abs() < 1e-12);
+        assert!((t[15] - (1.0 + 3.75 * CODE_SECONDS)).abs() < 1e-12);
+        let t = window_times(1.0, &settings(17, 2));
+        assert!((t[8] - 1.0).abs() < 1e-12 && (t[16] - (1.0 + 4.0 * CODE_SECONDS)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_header_without_the_setting_samples_the_code_centres() {
+        let mut v = serde_json::to_value(Settings::default()).expect("settings");
+        let o = v.as_object_mut().expect("object");
+        o.remove("audio_samples_per_code");
+        o.remove("audio_window_samples");
+        for (k, n) in [
+            ("audio_codes_before", 4),
+            ("audio_codes_after", 4),
+            ("audio_stride_codes", 1),
+        ] {
+            o.insert(k.into(), n.into());
+        }
+        let s: Settings = serde_json::from_value(v).expect("old settings");
+        let t = window_times(1.0, &s);
+        assert_eq!(t, window_times(1.0, &settings(9, 1)));
     }
 
     #[test]

@@ -94,16 +94,17 @@ fn pieces_give_the_steps_the_whole_gives() {
 }
 
 #[test]
-fn a_step_samples_its_window_at_code_centres_and_clamps_at_the_end() {
+fn a_step_samples_its_window_around_the_code_centre_and_clamps_at_the_end() {
     let tokens: Vec<u32> = (0..300).collect();
     let steps = plan_all(&tokens, &[], frames_for(3.0), None);
-    // Step 1 is centred at 36 / 60 = 0.6 s; its window reaches 4 codes (0.533 s) either side.
+    // Step 1 is centred at 36 / 60 = 0.6 s; the default window has 16 tokens half a code apart,
+    // reaching 3.75 codes (0.5 s) either side.
     let s = &steps[1];
     assert_eq!(s.first_frame, 32);
     assert!((s.centre - 0.6).abs() < 1e-12);
-    let expected: Vec<u32> = (-4i32..=4)
+    let expected: Vec<u32> = (0..16)
         .map(|j| {
-            let t = 0.6 + f64::from(j) * 8.0 / 60.0;
+            let t = 0.6 + (f64::from(j) - 7.5) / 2.0 * 8.0 / 60.0;
             ((t * 16000.0 - 200.0) / 160.0).round().max(0.0) as u32
         })
         .collect();

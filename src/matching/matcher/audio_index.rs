@@ -1,13 +1,18 @@
 //! A query-independent layout of the audio windows for the sliding Levenshtein pass
 //! (`sliding.rs`): built once per database, shared by every stream.
 //!
-//! Neighbouring windows in a clip mostly overlap by W − 1 symbols: the window of position p + 1
-//! is that of p shifted by one. Each run of such windows is stored once in one symbol sequence,
-//! window p being `sequence[start_p..start_p + W]`; a window that does not continue its
-//! predecessor (a new clip, a window the builder clamped at a take edge, any other layout)
-//! starts a new run, so every layout is covered and the common one costs one symbol per position.
-//! Symbols are dense ids into the sorted distinct symbols, so that a step's match-mask table has
-//! one entry per symbol the database holds.
+//! Neighbouring windows in a clip mostly overlap: with `s` tokens a code, the window of
+//! position p + 1 is that of p shifted by s symbols (the index finds s from the data: the shift
+//! most windows continue their predecessor by). Each run of such windows is stored once in one
+//! symbol sequence, window p being `sequence[start_p..start_p + W]`; a window that does not
+//! continue its predecessor (a new clip, a window the builder clamped at a take edge, any other
+//! layout) starts a new run at the next multiple of s, so every layout is covered and the common
+//! one costs s symbols per position. Symbols are dense ids into the sorted distinct symbols, so
+//! that a step's match-mask table has one entry per symbol the database holds.
+//!
+//! The sequence is kept split by phase: element `s·k + r` is stored at `r·phase_len + k`. Then
+//! column j of the windows starting at elements `s·k, s·(k + 1), …` is the contiguous run from
+//! `(j mod s)·phase_len + k + j div s`, and the sliding pass computes only the starts windows use.
 
 use super::data::MatchData;
 use crate::{Error, Result};
@@ -26,15 +31,19 @@ pub struct AudioIndex {
     window: usize,
     codebook_size: usize,
     positions: usize,
+    /// Symbols between the starts of neighbouring windows of a run.
+    shift: usize,
+    /// Elements per phase: a multiple of [`SLIDING_LANES`] starts, plus the reach of the last.
+    phase_len: usize,
     /// The distinct symbols of all windows, ascending; a symbol's dense id is its index.
     symbols: Vec<u32>,
-    /// Dense ids; the runs of windows back to back, then padding with `symbols.len()` (an id no
-    /// query symbol maps to) up to a multiple of [`SLIDING_LANES`] plus W − 1.
+    /// Dense ids, split by phase (see the module notes): the runs of windows back to back, then
+    /// padding with `symbols.len()` (an id no query symbol maps to).
     sequence: Vec<u32>,
     /// Per code c: `by_code[code_starts[c]..code_starts[c + 1]]`.
     code_starts: Vec<u32>,
-    /// (position, start of its window in `sequence`) for the positions where a full step starts,
-    /// by code, then ascending position.
+    /// (position, start k of its window: element s·k of the unsplit sequence) for the positions
+    /// where a full step starts, by code, then ascending position.
     by_code: Vec<[u32; 2]>,
 }
 
@@ -56,22 +65,29 @@ impl AudioIndex {
             Ok(i) | Err(i) => i as u32,
         };
         let n = data.positions();
+        let shift = common_shift(windows, w);
+        let none = symbols.len() as u32;
         let mut starts = Vec::with_capacity(n);
-        let mut sequence: Vec<u32> = Vec::with_capacity(n + windows.len() / 8);
+        let mut flat: Vec<u32> = Vec::with_capacity(shift * n + windows.len() / 8);
         for p in 0..n {
             let window = &windows[p * w..(p + 1) * w];
             // Each position ends with its window at the sequence's end, so a window that slides
-            // on from its predecessor needs one more symbol.
-            let slides = p > 0 && window[..w - 1] == windows[(p - 1) * w + 1..p * w];
+            // on from its predecessor needs `shift` more symbols.
+            let slides = p > 0 && window[..w - shift] == windows[(p - 1) * w + shift..p * w];
             if slides {
-                sequence.push(id(window[w - 1]));
+                flat.extend(window[w - shift..].iter().map(|&s| id(s)));
             } else {
-                sequence.extend(window.iter().map(|&s| id(s)));
+                flat.resize(flat.len().next_multiple_of(shift), none);
+                flat.extend(window.iter().map(|&s| id(s)));
             }
-            starts.push(sequence.len() - w);
+            starts.push((flat.len() - w) / shift);
         }
-        let none = symbols.len() as u32;
-        sequence.resize(sequence.len().next_multiple_of(SLIDING_LANES) + w - 1, none);
+        let used = flat.len().div_ceil(shift);
+        let phase_len = used.next_multiple_of(SLIDING_LANES) + (w - 1) / shift;
+        let mut sequence = vec![none; shift * phase_len];
+        for (e, &i) in flat.iter().enumerate() {
+            sequence[(e % shift) * phase_len + e / shift] = i;
+        }
         if u32::try_from(sequence.len()).is_err() {
             return Err(Error::invalid("audio sequence longer than u32::MAX"));
         }
@@ -87,6 +103,8 @@ impl AudioIndex {
             window: w,
             codebook_size: c,
             positions: n,
+            shift,
+            phase_len,
             symbols,
             sequence,
             code_starts,
@@ -102,6 +120,16 @@ impl AudioIndex {
     }
     pub(super) fn sequence(&self) -> &[u32] {
         &self.sequence
+    }
+    pub(super) fn shift(&self) -> usize {
+        self.shift
+    }
+    pub(super) fn phase_len(&self) -> usize {
+        self.phase_len
+    }
+    /// Where element j of the window starting at k lies in [`Self::sequence`].
+    pub(super) fn element(&self, k: usize, j: usize) -> usize {
+        (j % self.shift) * self.phase_len + k + j / self.shift
     }
     /// The positions holding `code` where a full step starts, with their windows' starts.
     pub(super) fn positions_of(&self, code: usize) -> &[[u32; 2]] {
@@ -121,13 +149,16 @@ impl AudioIndex {
                 data.positions()
             ));
         }
-        let padded = self.sequence.len();
         let sorted = self.symbols.windows(2).all(|s| s[0] < s[1]);
+        let (shift, phase_len) = (self.shift, self.phase_len);
         if w == 0
             || w > MAX_SLIDING_WINDOW
             || !sorted
-            || padded < w - 1
-            || !(padded - (w - 1)).is_multiple_of(SLIDING_LANES)
+            || shift == 0
+            || shift > w
+            || self.sequence.len() != shift * phase_len
+            || phase_len < (w - 1) / shift
+            || !(phase_len - (w - 1) / shift).is_multiple_of(SLIDING_LANES)
             || !valid_starts(&self.code_starts, c, self.by_code.len())
             || self
                 .sequence
@@ -153,13 +184,16 @@ impl AudioIndex {
                 if !(ordered && p < n && data.has_step(p) && data.code(p) as usize == code) {
                     return bad(format!("position {p} listed under code {code}"));
                 }
-                let Some(ids) = self.sequence.get(start..start + w) else {
+                if start >= phase_len - (w - 1) / shift {
                     return bad(format!("window of position {p} outside the sequence"));
-                };
-                let same = ids
+                }
+                let same = windows[p * w..(p + 1) * w]
                     .iter()
-                    .zip(&windows[p * w..(p + 1) * w])
-                    .all(|(&i, &s)| self.symbols.get(i as usize) == Some(&s));
+                    .enumerate()
+                    .all(|(j, &s)| {
+                        let i = self.sequence[self.element(start, j)];
+                        self.symbols.get(i as usize) == Some(&s)
+                    });
                 if !same {
                     return bad(format!("window of position {p} differs from the data's"));
                 }
@@ -168,6 +202,28 @@ impl AudioIndex {
         Ok(())
     }
 }
+
+/// The shift (1 to W − 1, or 1 for W = 1) by which the most windows continue their predecessor;
+/// the smallest on ties.
+fn common_shift(windows: &[u32], w: usize) -> usize {
+    let slides = |k: usize| {
+        windows
+            .chunks_exact(w)
+            .zip(windows.chunks_exact(w).skip(1))
+            .filter(|(a, b)| a[k..] == b[..w - k])
+            .count()
+    };
+    (1..w.min(MAX_SHIFT + 1))
+        .map(|k| (slides(k), k))
+        .fold(
+            (0, 1),
+            |best, (n, k)| if n > best.0 { (n, k) } else { best },
+        )
+        .1
+}
+
+/// The largest shift [`common_shift`] tries (8 tokens a code).
+const MAX_SHIFT: usize = 8;
 
 /// Groups `(code, entry)` pairs by code (codes below `c`), keeping their order within a code:
 /// the entries of code k are `entries[starts[k]..starts[k + 1]]`.

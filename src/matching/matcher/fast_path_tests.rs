@@ -49,10 +49,15 @@ fn unit(rng: &mut ChaCha8Rng, d: usize) -> Vec<f32> {
 /// probability 0.4), windows over a small alphabet (many ties) that slide within a clip except
 /// at clamped clip edges and at random breaks, sentences that repeat, positions without words.
 fn db(seed: u64, c: usize, w: usize, positions: usize) -> Db {
-    db_with_text(seed, c, w, positions, TEXT_DIM)
+    make_db(seed, c, w, 1, positions, TEXT_DIM)
 }
 
 fn db_with_text(seed: u64, c: usize, w: usize, positions: usize, d: usize) -> Db {
+    make_db(seed, c, w, 1, positions, d)
+}
+
+/// `shift` symbols a code position: a window slides on from its predecessor by `shift`.
+fn make_db(seed: u64, c: usize, w: usize, shift: usize, positions: usize, d: usize) -> Db {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let alphabet = rng.random_range(3..40u32);
     let sentence_count = 150;
@@ -91,9 +96,11 @@ fn db_with_text(seed: u64, c: usize, w: usize, positions: usize, d: usize) -> Db
     let mut clip = 0;
     while db.codes.len() < positions {
         let len = rng.random_range(1..=60).min(positions - db.codes.len());
-        // One symbol per code position; a window is the symbols at the codes around its own,
-        // clamped to the clip (as the builder samples them), so the edges do not slide.
-        let stream: Vec<u32> = (0..len).map(|_| rng.random_range(0..alphabet)).collect();
+        // `shift` symbols a code position; a window is the symbols around its own, clamped to
+        // the clip (as the builder samples them), so the edges do not slide.
+        let stream: Vec<u32> = (0..len * shift)
+            .map(|_| rng.random_range(0..alphabet))
+            .collect();
         let half = w / 2;
         let mut code = rng.random_range(0..c as u32);
         let mut sentence = NO_SENTENCE;
@@ -108,8 +115,11 @@ fn db_with_text(seed: u64, c: usize, w: usize, positions: usize, d: usize) -> Db
                 db.windows
                     .extend((0..w).map(|_| rng.random_range(0..alphabet)));
             } else {
-                db.windows
-                    .extend((0..w).map(|j| stream[(i + j).saturating_sub(half).min(len - 1)]));
+                db.windows.extend(
+                    (0..w).map(|j| {
+                        stream[(shift * i + j).saturating_sub(half).min(stream.len() - 1)]
+                    }),
+                );
             }
             db.features
                 .extend((0..FEAT_DIM).map(|_| rng.random_range(-1.0f32..1.0)));
@@ -323,6 +333,27 @@ fn the_fast_step_chooses_the_same_at_other_window_widths() {
         compared += same_stream(&db, 2000 + seed, seed as usize, 150);
     }
     assert!(compared > 500, "only {compared} steps compared");
+}
+
+#[test]
+fn the_fast_step_chooses_the_same_when_windows_slide_by_two_or_three() {
+    let mut compared = 0;
+    for (seed, w, shift) in [
+        (40u64, 16usize, 2usize),
+        (41, 9, 2),
+        (42, 15, 3),
+        (43, 2, 2),
+    ] {
+        let db = make_db(seed, 30, w, shift, 1500, TEXT_DIM);
+        if shift < w {
+            // Stored once per run, not window by window.
+            let index = super::audio_index::AudioIndex::build(&db.data()).unwrap();
+            assert_eq!(index.shift(), shift);
+            assert!(index.sequence().len() < db.windows.len() / 2);
+        }
+        compared += same_stream(&db, 4000 + seed, seed as usize, 150);
+    }
+    assert!(compared > 400, "only {compared} steps compared");
 }
 
 #[test]

@@ -4,11 +4,12 @@
 //!
 //! 1. The query's match masks (Myers' `Peq`, bit i: query position i) go into a table indexed by
 //!    dense symbol id; `eq[e]` is the mask of sequence element e.
-//! 2. Hyyrö's bit-vector distance for the window starting at every element e, with
-//!    [`SLIDING_LANES`] consecutive starts side by side in u16 lanes: lane i reads column j from
-//!    `eq[e + i + j]`, so a column is one contiguous load. Windows spanning two runs are computed
-//!    and never read. The distance of the window at e overwrites `eq[e]`, which later chunks
-//!    no longer read.
+//! 2. Hyyrö's bit-vector distance for the window at every start k (element s·k of the unsplit
+//!    sequence, see `audio_index.rs`), with [`SLIDING_LANES`] consecutive starts side by side in
+//!    u16 lanes: lane i reads column j from the phase-split `eq` at
+//!    `(j mod s)·phase_len + k + i + j div s`, so a column is one contiguous load. Windows
+//!    spanning two runs are computed and never read. The distance of the window at k overwrites
+//!    `eq[k]` (phase 0), which later chunks no longer read.
 //! 3. Per code, the smallest distance over its eligible positions, the first position on ties.
 //!
 //! The distances are exact for any symbols, so the result equals the window-by-window path.
@@ -76,7 +77,7 @@ pub(crate) fn sliding_min(
     for &k in ids.iter().filter(|&&k| k != usize::MAX) {
         table[k] = 0;
     }
-    distances_dispatch(eq, w, w);
+    distances_dispatch(eq, w, w, index.shift(), index.phase_len());
     for (code, (dist, pos)) in dist.iter_mut().zip(pos.iter_mut()).enumerate() {
         let mut best = (u32::MAX, NO_POSITION);
         for &[p, start] in index.positions_of(code) {
@@ -97,62 +98,66 @@ pub(crate) fn sliding_min(
 /// [`distances`] compiled for AVX2 (16 u16 lanes a register instead of SSE2's 8).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn distances_avx2(eq: &mut [u16], m: usize, w: usize) {
-    distances(eq, m, w)
+fn distances_avx2(eq: &mut [u16], m: usize, w: usize, shift: usize, phase_len: usize) {
+    distances(eq, m, w, shift, phase_len)
 }
 
 /// [`distances`] compiled for AVX-512 (32 u16 lanes a register).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw")]
-fn distances_avx512(eq: &mut [u16], m: usize, w: usize) {
-    distances(eq, m, w)
+fn distances_avx512(eq: &mut [u16], m: usize, w: usize, shift: usize, phase_len: usize) {
+    distances(eq, m, w, shift, phase_len)
 }
 
 /// [`distances`] on AVX-512 or AVX2 where the CPU has it; the results are the same integers
 /// either way.
-fn distances_dispatch(eq: &mut [u16], m: usize, w: usize) {
+fn distances_dispatch(eq: &mut [u16], m: usize, w: usize, shift: usize, phase_len: usize) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::is_x86_feature_detected as has;
         if has!("avx512f") && has!("avx512bw") {
             // SAFETY: the CPU supports AVX-512 F and BW, checked on the line above.
-            unsafe { distances_avx512(eq, m, w) };
+            unsafe { distances_avx512(eq, m, w, shift, phase_len) };
             return;
         }
         if has!("avx2") {
             // SAFETY: the CPU supports AVX2, checked on the line above.
-            unsafe { distances_avx2(eq, m, w) };
+            unsafe { distances_avx2(eq, m, w, shift, phase_len) };
             return;
         }
     }
-    distances(eq, m, w)
+    distances(eq, m, w, shift, phase_len)
 }
 
-/// For every start e in whole chunks of [`SLIDING_LANES`] (those with `e + LANES + w − 1 ≤
-/// eq.len()`), replaces `eq[e]` by the distance between a query of `m` (1 to 16) symbols and the
-/// `w` symbols whose match masks are `eq[e..e + w]` (see [`Column`](crate::matching::levenshtein)
-/// for the recurrence, here in u16 lanes).
+/// `eq` holds the match masks of a sequence split into `shift` phases of `phase_len` elements
+/// (element `shift·k + r` at `r·phase_len + k`). For every start k in whole chunks of
+/// [`SLIDING_LANES`] (those whose last start's window ends inside its phases), replaces `eq[k]`
+/// by the distance between a query of `m` (1 to 16) symbols and the `w` symbols from element
+/// `shift·k` on (see [`Column`](crate::matching::levenshtein) for the recurrence, here in u16
+/// lanes).
 #[inline(always)]
-pub(super) fn distances(eq: &mut [u16], m: usize, w: usize) {
-    if m == 0 || m > MAX_SLIDING_WINDOW {
+pub(super) fn distances(eq: &mut [u16], m: usize, w: usize, shift: usize, phase_len: usize) {
+    if m == 0 || m > MAX_SLIDING_WINDOW || shift == 0 || eq.len() < shift * phase_len {
         return;
     }
-    let shift = (m - 1) as u32;
+    let top = (m - 1) as u32;
+    let reach = (w.max(1) - 1) / shift;
     let mut start = 0;
-    while start + SLIDING_LANES + w - 1 <= eq.len() {
+    while start + SLIDING_LANES + reach <= phase_len {
         let mut pv = [u16::MAX; SLIDING_LANES];
         let mut mv = [0u16; SLIDING_LANES];
         let mut score = [m as u16; SLIDING_LANES];
         for j in 0..w {
-            let column = &eq[start + j..start + j + SLIDING_LANES];
+            let at = (j % shift) * phase_len + start + j / shift;
+            let column = &eq[at..at + SLIDING_LANES];
             for (((pv, mv), score), &e) in pv.iter_mut().zip(&mut mv).zip(&mut score).zip(column) {
                 let xv = e | *mv;
                 let xh = ((e & *pv).wrapping_add(*pv) ^ *pv) | e;
                 let ph = *mv | !(xh | *pv);
                 let mh = *pv & xh;
                 *score = score
-                    .wrapping_add((ph >> shift) & 1)
-                    .wrapping_sub((mh >> shift) & 1);
+                    .wrapping_add((ph >> top) & 1)
+                    .wrapping_sub((mh >> top) & 1);
                 let ph = (ph << 1) | 1;
                 let mh = mh << 1;
                 *pv = mh | !(xv | ph);
@@ -172,48 +177,57 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     /// The compiled forms (portable, the dispatched one, and AVX2 where the CPU has it) against
-    /// the textbook programme, for every start of random sequences over small alphabets.
+    /// the textbook programme, for every start of random sequences over small alphabets, split
+    /// into 1 to 3 phases.
     #[test]
     fn lane_distances_equal_the_dynamic_programme() {
         let mut rng = ChaCha8Rng::seed_from_u64(11);
-        for round in 0..60 {
+        for round in 0..90 {
             let m = 1 + round % 16;
             let w = if round % 3 == 0 {
                 m
             } else {
                 rng.random_range(1..=16)
             };
+            let shift = 1 + (round / 3) % 3;
             let alphabet = rng.random_range(1..6u32);
             let query: Vec<u32> = (0..m).map(|_| rng.random_range(0..alphabet)).collect();
-            let len = SLIDING_LANES * rng.random_range(1..4) + w - 1;
-            let text: Vec<u32> = (0..len)
+            let reach = (w - 1) / shift;
+            let phase_len = SLIDING_LANES * rng.random_range(1..4) + reach;
+            let text: Vec<u32> = (0..shift * phase_len)
                 .map(|_| rng.random_range(0..alphabet + 1))
                 .collect();
-            let masks: Vec<u16> = text
-                .iter()
-                .map(|&s| {
-                    (0..m)
-                        .filter(|&i| query[i] == s)
-                        .fold(0u16, |a, i| a | (1 << i))
-                })
-                .collect();
+            let mask = |s: u32| {
+                (0..m)
+                    .filter(|&i| query[i] == s)
+                    .fold(0u16, |a, i| a | (1 << i))
+            };
+            let mut masks = vec![0u16; text.len()];
+            for (e, &s) in text.iter().enumerate() {
+                masks[(e % shift) * phase_len + e / shift] = mask(s);
+            }
             let mut results = Vec::new();
             let mut run = |f: &dyn Fn(&mut [u16])| {
                 let mut eq = masks.clone();
                 f(&mut eq);
                 results.push(eq);
             };
-            run(&|eq| distances(eq, m, w));
-            run(&|eq| distances_dispatch(eq, m, w));
+            run(&|eq| distances(eq, m, w, shift, phase_len));
+            run(&|eq| distances_dispatch(eq, m, w, shift, phase_len));
             #[cfg(target_arch = "x86_64")]
             if std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU supports AVX2, checked on the line above.
-                run(&|eq| unsafe { super::distances_avx2(eq, m, w) });
+                run(&|eq| unsafe { super::distances_avx2(eq, m, w, shift, phase_len) });
             }
-            for e in 0..len + 1 - w {
+            for k in 0..phase_len - reach {
+                let e = shift * k;
                 let want = levenshtein_dp(&query, &text[e..e + w]);
                 for got in &results {
-                    assert_eq!(u32::from(got[e]), want, "m {m} w {w} start {e}");
+                    assert_eq!(
+                        u32::from(got[k]),
+                        want,
+                        "m {m} w {w} shift {shift} start {k}"
+                    );
                 }
             }
         }
