@@ -30,6 +30,7 @@
 //! name contains NAME; `-- none` skips it).
 
 use criterion::Criterion;
+use qpgesture::database::{DEFAULT_SAMPLES_PER_CODE, DEFAULT_WINDOW_SAMPLES};
 use qpgesture::matching::matcher::{
     pose_order_table, Ablation, Controls, MatchData, MatchIndex, MatchParts, Matcher, Modality,
     State, StepChoice, StepInput, CODE_FRAMES, NO_SENTENCE, PHASE_DIM, STEP_CODES,
@@ -67,10 +68,11 @@ struct AudioLayout {
 }
 
 impl AudioLayout {
+    /// The layout of a database `build-db` writes with the default quantizer (16 × 16).
     const DEFAULT: AudioLayout = AudioLayout {
         name: "default",
-        window: 16,
-        shift: 2,
+        window: DEFAULT_WINDOW_SAMPLES,
+        shift: DEFAULT_SAMPLES_PER_CODE,
         group: 16,
     };
     const PAPER: AudioLayout = AudioLayout {
