@@ -280,7 +280,9 @@ def table(evals: dict[str, dict], rules: bool) -> tuple[list[str], dict[str, set
 def margins(evals: dict[str, dict]) -> list[str]:
     """How far each condition's audio appropriateness above control lies from the mismatched
     baseline's, with the binomial standard error of the shares (the control, an average over
-    100 shuffles, varies far less and is left out)."""
+    100 shuffles, varies far less and is left out). The error treats the two shares as
+    independent, though both count the same beats and beats cluster within takes: a guide to
+    the noise, not an exact test."""
     def get(ev, key):
         v, _ = lookup(ev, [f"speech.generated.pooled.audio_appropriateness.{key}"])
         return float(v) if v is not None else None
@@ -308,7 +310,8 @@ def margins(evals: dict[str, dict]) -> list[str]:
         return []
     return ["Audio appropriateness above control against the mismatched baseline "
             f"({b_above:+.3f}), computed here from the JSONs above: the difference, its standard "
-            "error (binomial, of the two shares over their beats) and a 95 % interval.", "",
+            "error (binomial, of the two shares over their beats, taken as independent) and a "
+            "95 % interval.", "",
             "| condition | above control | minus mismatched | standard error | 95 % interval |",
             "|---|---:|---:|---:|---:|"] + rows + [""]
 
@@ -387,8 +390,10 @@ def report(out_dir: Path, doc: Path, png_dir: Path, command: str) -> Path:
         L += ["Only the synthetic speaker is plotted: plots of the licensed take (its words, its "
               "motion's statistics) stay in the output folder.", ""]
     n_train, n_all = synth_split(out_dir)
+    if not n_all:
+        n_train, n_all = "K", "N"  # the take folders are gone: the command's shape only
     L += ["## Commands", "", "What the driver runs, per stage (OUT is its output folder):", "", "```sh",
-          f"qpgesture synth-corpus --out OUT/synth/corpus --seed 1 --minutes {n_all} --takes {n_all}   # then takes {n_train}..{n_all - 1} -> OUT/synth/test",
+          f"qpgesture synth-corpus --out OUT/synth/corpus --seed 1 --minutes {n_all} --takes {n_all}   # then the held-out takes {n_train}.. -> OUT/synth/test",
           "qpgesture models reconstruct TEST/T.bvh --models MODELS --out reconstruction/   # the natural take through the VQ-VAE",
           "qpgesture build-db --corpus OUT/synth/corpus --mirror --audio-features --out OUT/synth/db.qpgdb",
           "qpgesture generate --audio T.wav --words T.json --db DB --models MODELS --seed 0 [FLAGS] --out COND/T.bvh --codes COND/T.codes.json",
@@ -423,9 +428,15 @@ def synth_split(out_dir: Path) -> tuple[int, int]:
 
 def _synth_blurb(out_dir: Path) -> str:
     n_train, n_all = synth_split(out_dir)
-    s = (f"The synthetic speaker, seed 1: {n_all} one-minute takes; takes 0..{n_train - 1} (the "
-         "default corpus) make the database (default models, `--mirror --audio-features`), takes "
-         f"{n_train}..{n_all - 1} are the test input (their WAV and words) and the natural motion.")
+    if n_train and n_all > n_train:
+        s = (f"The synthetic speaker, seed 1: {n_all} one-minute takes; takes 0..{n_train - 1} (the "
+             "default corpus) make the database (default models, `--mirror --audio-features`), "
+             f"takes {n_train}..{n_all - 1} are the test input (their WAV and words) and the "
+             "natural motion.")
+    else:
+        s = ("The synthetic speaker, seed 1: the training takes make the database (default models, "
+             "`--mirror --audio-features`), the held-out takes are the test input (their WAV and "
+             "words) and the natural motion (the take folders are not in the output folder).")
     ov = out_dir / "synth" / "sentence_overlap.json"
     if ov.exists():
         o = json.loads(ov.read_text())

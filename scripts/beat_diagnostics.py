@@ -7,7 +7,8 @@ A diagnostic beside docs/EVALUATION.md (scripts/ablation.sh puts its output ther
 held-out takes' rule beats, following a beat from the speech to the motion:
 
 1. Audio alone: for each rule beat at time t in step k, the database position whose continuous
-   audio window (the 80 log-mel bands of mel-pq's front end at the 9 window times, standardised)
+   audio window (the 80 log-mel bands of mel-pq's front end at the database's audio window
+   times, standardised)
    is nearest the step's window, with no system involved; is there a rule beat of that position's
    take within ±150 ms of the time t maps to? Control: random offsets inside the segment, as in
    2. How far the speech's audio can tell where a source take's beats are at all.
@@ -159,16 +160,26 @@ def logmel(wav: Path) -> np.ndarray:
     return lm
 
 
-def audio_windows(lm: np.ndarray, starts: np.ndarray) -> np.ndarray:
-    """The 80 log-mel bands at the 9 window times (code centre ± 4 codes) of each code start."""
+def window_offsets(settings: dict) -> np.ndarray:
+    """The audio window's offsets from the code centre in codes, as the database samples them
+    (`Settings::audio_window_offsets`; headers without the fields: the 9 code centres)."""
+    n = settings.get("audio_window_samples", 9)
+    per_code = settings.get("audio_samples_per_code", 1)
+    return (np.arange(n) - (n - 1) / 2) / per_code
+
+
+def audio_windows(lm: np.ndarray, starts: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """The 80 log-mel bands at the window times (`offsets` codes from the code centre) of each
+    code start."""
     from qpgesture_models.audio_melpq import HOP, WIN
-    times = (starts[:, None] + 4) / 60 + CODE_S * np.arange(-4, 5)[None, :]
+    times = (starts[:, None] + 4) / 60 + CODE_S * offsets[None, :]
     idx = np.clip(np.round((times * 16000 - WIN / 2) / HOP).astype(int), 0, len(lm) - 1)
     return lm[idx].reshape(len(starts), -1)
 
 
 def audio_alone(syn: Path, takes: list[str]) -> tuple[int, float, float]:
     h = header(syn / "db.qpgdb")
+    offsets = window_offsets(h["settings"])
     rows, where = [], []
     for t in h["takes"]:
         if t.get("mirrored"):  # the same audio as the original
@@ -177,7 +188,7 @@ def audio_alone(syn: Path, takes: list[str]) -> tuple[int, float, float]:
         for c in t["clips"]:
             starts = c["first_frame"] + 8 * np.arange(max(c["positions"] - 3, 0))
             if len(starts):
-                rows.append(audio_windows(lm, starts))
+                rows.append(audio_windows(lm, starts, offsets))
                 where += [(t["name"], int(f)) for f in starts]
     if not rows:
         raise SystemExit(f"{syn / 'db.qpgdb'}: no clip holds a whole step")
@@ -193,7 +204,7 @@ def audio_alone(syn: Path, takes: list[str]) -> tuple[int, float, float]:
         first = 32 * (bt * 60 // 32).astype(int)
         if len(bt) == 0:
             continue
-        q = (audio_windows(logmel(syn / "test" / f"{name}.wav"), first) - mu) / sd
+        q = (audio_windows(logmel(syn / "test" / f"{name}.wav"), first, offsets) - mu) / sd
         for b, s0, qq in zip(bt, first, q):
             take, frame = where[int(np.argmin(((db - qq) ** 2).sum(1)))]
             if take not in src:

@@ -25,7 +25,11 @@ fn contents(with_velocity: bool) -> Contents {
             skeleton_bvh: String::new(),
             mean: vec![0.0; 135],
             std: vec![1.0; 135],
-            settings: Settings::default(),
+            settings: Settings {
+                audio_window_samples: W,
+                audio_samples_per_code: 1,
+                ..Settings::default()
+            },
             models: vec![ModelHash {
                 role: "vqvae_encoder".into(),
                 name: "test".into(),
@@ -246,6 +250,21 @@ fn header_counts_must_match_the_sections() {
     let e = refused(&bytes);
     assert_eq!(e.kind(), ErrorKind::Mismatch);
     assert!(e.to_string().contains("header counts"), "{e}");
+}
+
+/// Settings that give another audio window than the counts say are refused on load.
+#[test]
+fn the_settings_window_must_match_the_counts() {
+    let (_dir, path, _) = written(true);
+    let mut bytes = std::fs::read(&path).expect("read");
+    let at = find(&bytes, b"\"audio_window_samples\":3").expect("window in header");
+    bytes[at + b"\"audio_window_samples\":".len()] = b'4';
+    let body = bytes.len() - 4;
+    let crc = crc32(&bytes[..body]);
+    bytes[body..].copy_from_slice(&crc.to_le_bytes());
+    let e = refused(&bytes);
+    assert_eq!(e.kind(), ErrorKind::Mismatch);
+    assert!(e.to_string().contains("audio windows of 4 samples"), "{e}");
 }
 
 fn find(bytes: &[u8], what: &[u8]) -> Option<usize> {

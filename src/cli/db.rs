@@ -30,8 +30,9 @@ pub struct BuildDbArgs {
     /// about 166 MB per 4 hours of takes (twice that with --mirror).
     #[arg(long)]
     pub audio_features: bool,
-    /// Audio tokens in each position's window, centred on the code centre (the paper's window:
-    /// 9 with one a code, the code centres ±4 codes).
+    /// Audio tokens in each position's window, centred on the code centre (9 with one per code:
+    /// the code centres ±4 codes). Above 16 the matcher compares windows one by one, several
+    /// times slower than its sliding pass.
     #[arg(long, default_value_t = DEFAULT_WINDOW_SAMPLES as u8, value_parser = clap::value_parser!(u8).range(1..=64))]
     pub audio_window: u8,
     /// Audio tokens per code in the window: 1 samples every code, 2 every half code.

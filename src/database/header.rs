@@ -54,7 +54,7 @@ impl Settings {
         let n = self.audio_window_samples;
         if n == 0 || n > MAX_QUERY_LEN || self.audio_samples_per_code == 0 {
             return Err(crate::Error::invalid(format!(
-                "audio window of {n} samples, {} a code: it takes 1 to {MAX_QUERY_LEN} samples and at least one a code",
+                "an audio window must have 1 to {MAX_QUERY_LEN} samples (got {n}) and at least 1 a code (got {})",
                 self.audio_samples_per_code
             )));
         }
@@ -78,10 +78,11 @@ impl Settings {
 }
 
 /// A new database's audio window (DESIGN.md §5: "the window width and sampling are
-/// settings"): 16 tokens half a code apart, ±3.75 codes around the code centre. With the 9 code
-/// centres alone, a window shares one or two symbols with its nearest database window and the
-/// Levenshtein rank says little about where the speech's stresses fall (docs/EVALUATION.md).
-/// 16 is the widest window the sliding pass takes (u16 lanes).
+/// settings"): 16 tokens half a code apart, ±3.75 codes around the code centre. Twice the
+/// tokens of the 9 code centres give the Levenshtein distance more to rank windows by; with the
+/// 16 × 16 quantizer they made the matched segments follow the speech's beats more often
+/// (README, "Where this departs from the paper"). 16 is the widest window the sliding pass takes
+/// (u16 lanes); wider windows are matched window by window, several times slower.
 pub const DEFAULT_WINDOW_SAMPLES: usize = 16;
 pub const DEFAULT_SAMPLES_PER_CODE: usize = 2;
 

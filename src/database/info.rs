@@ -64,7 +64,7 @@ fn write_info(o: &mut String, db: &Database) -> fmt::Result {
     let s = &h.settings;
     writeln!(
         o,
-        "settings  audio window {} symbols ({} a code, centred); text ±{} codes; signature run {}; clip gap {} s; mirror {}",
+        "settings  audio window {} tokens, {} per code, centred on the code; text ±{} codes; signature run {}; clip gap {} s; mirror {}",
         c.window,
         s.audio_samples_per_code,
         s.text_radius_codes,

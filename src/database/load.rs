@@ -121,6 +121,20 @@ impl Database {
                 format!("format {:?}, expected {FORMAT_NAME:?}", header.format),
             ));
         }
+        header
+            .settings
+            .check()
+            .map_err(|e| Error::mismatch(&what, e.to_string()))?;
+        if header.settings.window() != header.counts.window {
+            return Err(Error::mismatch(
+                &what,
+                format!(
+                    "its settings give audio windows of {} samples, its counts {}",
+                    header.settings.window(),
+                    header.counts.window
+                ),
+            ));
+        }
         let spans = spans(&what, &header)?;
         let mut db = Database {
             path: path.to_path_buf(),

@@ -17,8 +17,8 @@ pub fn code_centre(frame: usize) -> f64 {
 
 /// The token index whose window is centred nearest `time`: token `t` covers samples
 /// `[t·hop, t·hop + receptive_field)`, centred at `(t·hop + receptive_field/2) / rate`.
-/// Times before the first or after the last token (near the take's edges, where a window of
-/// ±4 codes reaches beyond the audio) clamp to the first or last token.
+/// Times before the first or after the last token (near the take's edges, where a window
+/// reaches beyond the audio) clamp to the first or last token.
 pub fn token_at(time: f64, params: &AudioParams, tokens: usize) -> usize {
     let rate = f64::from(params.sample_rate);
     let t = (time * rate - params.receptive_field as f64 / 2.0) / params.hop as f64;

@@ -4,7 +4,7 @@
 //! Neighbouring windows in a clip mostly overlap: with `s` tokens a code, the window of
 //! position p + 1 is that of p shifted by s symbols (the index finds s from the data: the shift
 //! most windows continue their predecessor by). Each run of such windows is stored once in one
-//! symbol sequence, window p being `sequence[start_p..start_p + W]`; a window that does not
+//! symbol sequence, window p being its W symbols from element `s·start_p` on; a window that does not
 //! continue its predecessor (a new clip, a window the builder clamped at a take edge, any other
 //! layout) starts a new run at the next multiple of s, so every layout is covered and the common
 //! one costs s symbols per position. Symbols are dense ids into the sorted distinct symbols, so

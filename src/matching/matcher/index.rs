@@ -21,8 +21,15 @@ impl MatchIndex {
     pub fn build(data: &MatchData) -> Result<MatchIndex> {
         let p = data.parts();
         let text = CompactText::build(p.sentence_embeddings, p.text_dim)?;
+        let audio = AudioIndex::build(data)
+            .inspect_err(|e| {
+                tracing::warn!(
+                    "no sliding audio index ({e}): audio windows are compared one by one"
+                )
+            })
+            .ok();
         Ok(MatchIndex {
-            audio: AudioIndex::build(data).ok(),
+            audio,
             text_positions: TextIndex::build(data, &text.parts()),
             text,
         })
