@@ -214,14 +214,7 @@ fn inconsistent_contents_are_not_written() {
 /// A consistent checksum over inconsistent contents: the structural checks refuse it.
 #[test]
 fn a_well_checksummed_but_inconsistent_file_is_refused() {
-    let (_dir, path, _) = written(true);
-    let mut bytes = std::fs::read(&path).expect("read");
-    let at = find(&bytes, b"\"codebook_size\":4").expect("count in header");
-    bytes[at + b"\"codebook_size\":".len()] = b'5';
-    let body = bytes.len() - 4;
-    let crc = crc32(&bytes[..body]);
-    bytes[body..].copy_from_slice(&crc.to_le_bytes());
-    let e = refused(&bytes);
+    let e = refused(&rechecksummed("codebook_size", b'4', b'5'));
     assert_eq!(e.kind(), ErrorKind::Mismatch, "{e}");
     assert!(
         !e.to_string().contains("checksum") && !e.to_string().contains("JSON"),
@@ -240,14 +233,7 @@ fn header_counts_must_match_the_sections() {
     assert!(write(&c, &path).is_err());
     assert!(!path.exists());
 
-    let (_dir, path, _) = written(true);
-    let mut bytes = std::fs::read(&path).expect("read");
-    let at = find(&bytes, b"\"frames\":48").expect("frame count in header");
-    bytes[at + b"\"frames\":".len()] = b'5';
-    let body = bytes.len() - 4;
-    let crc = crc32(&bytes[..body]);
-    bytes[body..].copy_from_slice(&crc.to_le_bytes());
-    let e = refused(&bytes);
+    let e = refused(&rechecksummed("frames", b'4', b'5'));
     assert_eq!(e.kind(), ErrorKind::Mismatch);
     assert!(e.to_string().contains("header counts"), "{e}");
 }
@@ -255,16 +241,25 @@ fn header_counts_must_match_the_sections() {
 /// Settings that give another audio window than the counts say are refused on load.
 #[test]
 fn the_settings_window_must_match_the_counts() {
+    let e = refused(&rechecksummed("audio_window_samples", b'3', b'4'));
+    assert_eq!(e.kind(), ErrorKind::Mismatch);
+    assert!(e.to_string().contains("audio windows of 4 samples"), "{e}");
+}
+
+/// A written file whose header field `"name":` starts with the digit `from`, that digit set to
+/// `to`, under a checksum recomputed so that only the structural checks can refuse it.
+fn rechecksummed(name: &str, from: u8, to: u8) -> Vec<u8> {
     let (_dir, path, _) = written(true);
     let mut bytes = std::fs::read(&path).expect("read");
-    let at = find(&bytes, b"\"audio_window_samples\":3").expect("window in header");
-    bytes[at + b"\"audio_window_samples\":".len()] = b'4';
+    let key = format!("\"{name}\":");
+    let mut pattern = key.clone().into_bytes();
+    pattern.push(from);
+    let at = find(&bytes, &pattern).expect("field in header");
+    bytes[at + key.len()] = to;
     let body = bytes.len() - 4;
     let crc = crc32(&bytes[..body]);
     bytes[body..].copy_from_slice(&crc.to_le_bytes());
-    let e = refused(&bytes);
-    assert_eq!(e.kind(), ErrorKind::Mismatch);
-    assert!(e.to_string().contains("audio windows of 4 samples"), "{e}");
+    bytes
 }
 
 fn find(bytes: &[u8], what: &[u8]) -> Option<usize> {

@@ -2,18 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
+from script_loader import load_script
 
 
 def _module():
-    path = Path(__file__).resolve().parents[2] / "scripts" / "beat_diagnostics.py"
-    spec = importlib.util.spec_from_file_location("beat_diagnostics", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("beat_diagnostics")
 
 
 def test_window_offsets_follow_the_database_settings():

@@ -140,13 +140,9 @@ def test_cli_entries(tmp_path):
 # ---------------------------------------------------------------- scripts/ablation_report.py
 
 def _report_module():
-    import importlib.util
+    from script_loader import load_script
 
-    path = Path(__file__).resolve().parents[2] / "scripts" / "ablation_report.py"
-    spec = importlib.util.spec_from_file_location("ablation_report", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("ablation_report")
 
 
 def fake_eval(fgd: str, app: str) -> str:
