@@ -4,7 +4,7 @@
 mod synth_common;
 
 use serde_json::Value;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 const BIN: &str = env!("CARGO_BIN_EXE_qpgesture");
@@ -16,16 +16,21 @@ fn run(args: &[&str]) -> Output {
         .expect("run qpgesture")
 }
 
+/// The first take of the shared synthetic corpus.
+fn first_take() -> PathBuf {
+    let corpus = synth_common::right_handed();
+    corpus
+        .dir
+        .join(format!("{}.bvh", corpus.manifest.takes[0].name))
+}
+
 fn arg(p: &Path) -> &str {
     p.to_str().expect("utf-8 path")
 }
 
 #[test]
 fn a_reconstructed_take_has_its_length_in_codes_and_joins_as_smooth_as_its_steps() {
-    let corpus = synth_common::right_handed();
-    let take = corpus
-        .dir
-        .join(format!("{}.bvh", corpus.manifest.takes[0].name));
+    let take = first_take();
     let out = tempfile::tempdir().expect("temp dir");
     let rec_dir = out.path().join("rec");
     let r = run(&["models", "reconstruct", arg(&take), "--out", arg(&rec_dir)]);
@@ -83,10 +88,7 @@ fn a_missing_take_is_refused_with_its_name() {
 
 #[test]
 fn two_takes_of_one_name_are_refused_before_anything_is_written() {
-    let corpus = synth_common::right_handed();
-    let take = corpus
-        .dir
-        .join(format!("{}.bvh", corpus.manifest.takes[0].name));
+    let take = first_take();
     let other = tempfile::tempdir().expect("temp dir");
     let copy = other.path().join(take.file_name().expect("file name"));
     std::fs::copy(&take, &copy).expect("copy");

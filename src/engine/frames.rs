@@ -96,10 +96,12 @@ impl FrameDecoder {
             let per_code = self.decoder.params().downsample;
             let from = (start - left) * per_code;
             let to = from + (end - start) * per_code;
-            let mut chunk = frames[from..to].to_vec();
-            crossfade(&self.ahead, &mut chunk);
-            self.ahead = frames[to..frames.len().min(to + JOIN_CROSSFADE_FRAMES)].to_vec();
-            out.extend_from_slice(&chunk);
+            let at = out.len();
+            out.extend_from_slice(&frames[from..to]);
+            crossfade(&self.ahead, &mut out[at..]);
+            self.ahead.clear();
+            self.ahead
+                .extend_from_slice(&frames[to..frames.len().min(to + JOIN_CROSSFADE_FRAMES)]);
             self.next_chunk += 1;
             self.forget();
         }

@@ -5,9 +5,7 @@
 
 use super::frames::FrameDecoder;
 use crate::models::{VqvaeDecoder, VqvaeEncoder};
-use crate::motion::{
-    apply_features, features, mean_pose, resample, JointMap, Motion, Standardizer,
-};
+use crate::motion::{apply_features, features, mean_pose, resample, JointMap, Motion};
 use crate::{Error, Result};
 
 const FPS: f64 = 60.0;
@@ -40,10 +38,7 @@ pub fn reconstruct(
             at60.frames.len()
         )));
     }
-    let standardizer = Standardizer {
-        mean: encoder.params().mean.clone(),
-        std: encoder.params().std.clone(),
-    };
+    let standardizer = encoder.params().standardizer();
     standardizer.apply_all(&mut frames)?;
     let codes = encoder.encode(&frames)?;
     let mut stream = FrameDecoder::new(decoder.clone(), lookahead_codes);

@@ -71,6 +71,16 @@ pub struct VqvaeParams {
     pub context_codes: usize,
 }
 
+impl VqvaeParams {
+    /// The standardisation the VQ-VAE's frames are in (its card's mean and std).
+    pub fn standardizer(&self) -> crate::motion::Standardizer {
+        crate::motion::Standardizer {
+            mean: self.mean.clone(),
+            std: self.std.clone(),
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PhaseParams {
     pub window: usize,

@@ -123,10 +123,7 @@ pub fn build(
             ),
         ));
     }
-    let standardizer = Standardizer {
-        mean: vq.mean.clone(),
-        std: vq.std.clone(),
-    };
+    let standardizer = vq.standardizer();
     progress.set_length(takes_found.len() as u64);
 
     let mut b = Builder {
