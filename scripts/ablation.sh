@@ -3,8 +3,8 @@
 #
 #   scripts/ablation.sh [OUT_DIR]          (default: out/ablation, ignored by git)
 #
-# Synthetic speaker: 48 one-minute takes of seed 1 (take i depends only on (seed, i), so takes
-# 0..23 are the default corpus; 24..47 are held out), a database of the 24 training takes built as
+# Synthetic speaker: 96 one-minute takes of seed 1 (take i depends only on (seed, i), so takes
+# 0..23 are the default corpus; 24..95 are held out), a database of the 24 training takes built as
 # scripts/setup.sh builds the default one (default models, --mirror --audio-features), gestures
 # for each held-out take under six conditions, the held-out takes through the VQ-VAE and back
 # (`models reconstruct`, the decoding ceiling), `qpgesture eval` per condition.
@@ -17,7 +17,8 @@
 #
 # Resumable: a step whose outputs exist is skipped (outputs are written under a temporary name
 # and moved into place); each stage's wall time goes to OUT_DIR/timings.tsv. Settings through the
-# environment: SEED (generate's seed, 0), THREADS (1), SKIP_REAL=1 (synthetic only),
+# environment: SEED (generate's seed, 0), THREADS (1, per generate), JOBS (generates at once:
+# the CPU count), SKIP_REAL=1 (synthetic only),
 # SKIP_DEFAULT_CHECK=1 (do not regenerate the 24-minute default corpus to compare hashes).
 set -euo pipefail
 {
@@ -28,12 +29,13 @@ py="$repo/models/.venv/bin/python"
 export PYTHONPATH="$repo/models${PYTHONPATH:+:$PYTHONPATH}"
 seed="${SEED:-0}"
 threads="${THREADS:-1}"
+jobs="${JOBS:-$(nproc)}"
 beat="$repo/../shared/data/beat"
 conditions=(full no_audio no_text no_phase cosine mismatched)
 declare -A cond_flags=([full]="" [no_audio]="--no-audio" [no_text]="--no-text" [no_phase]="--no-phase"
                        [cosine]="--audio-metric cosine" [mismatched]="--mismatched")
 n_train=24
-n_test=24
+n_test=72
 
 die() { printf '\nablation: %s\n' "$*" >&2; exit 1; }
 banner() { printf '\n==> %s\n' "$*"; }
@@ -66,23 +68,35 @@ stage() {
   printf '%s\t%s\n' "$name" "$(awk -v a="$t0" -v b="$t1" 'BEGIN{printf "%.1f", b - a}')" >>"$timings"
 }
 
-# generate_all DB MODELS TEST_DIR GEN_DIR TAKES...: every condition for every take (resumable).
+# generate_one DB MODELS TEST_DIR GEN_DIR COND TAKE: one take under one condition.
+generate_one() {
+  local db="$1" models="$2" test_dir="$3" gen="$4" c="$5" t="$6"
+  # shellcheck disable=SC2086  # the flags are words
+  "$bin" generate --audio "$test_dir/$t.wav" --words "$test_dir/$t.json" --db "$db" --models "$models" \
+    --seed "$seed" --threads "$threads" ${cond_flags[$c]} \
+    --out "$gen/$c/$t.tmp.bvh" --codes "$gen/$c/$t.tmp.codes.json" >"$gen/$c/$t.log" 2>&1 \
+    || { cat "$gen/$c/$t.log" >&2; return 1; }
+  mv "$gen/$c/$t.tmp.codes.json" "$gen/$c/$t.codes.json"
+  mv "$gen/$c/$t.tmp.bvh" "$gen/$c/$t.bvh"
+  rm -f "$gen/$c/$t.log"
+}
+
+# generate_all DB MODELS TEST_DIR GEN_DIR TAKES...: every condition for every take, $jobs at a
+# time (resumable: a take whose outputs exist is skipped; any failure stops the study).
 generate_all() {
   local db="$1" models="$2" test_dir="$3" gen="$4"; shift 4
-  local c t words
+  local c t pid pids=()
   for c in "${conditions[@]}"; do
     mkdir -p "$gen/$c"
     for t in "$@"; do
       [ -f "$gen/$c/$t.bvh" ] && [ -f "$gen/$c/$t.codes.json" ] && continue
-      words="$test_dir/$t.json"
-      # shellcheck disable=SC2086  # the flags are words
-      "$bin" generate --audio "$test_dir/$t.wav" --words "$words" --db "$db" --models "$models" \
-        --seed "$seed" --threads "$threads" ${cond_flags[$c]} \
-        --out "$gen/$c/$t.tmp.bvh" --codes "$gen/$c/$t.tmp.codes.json"
-      mv "$gen/$c/$t.tmp.codes.json" "$gen/$c/$t.codes.json"
-      mv "$gen/$c/$t.tmp.bvh" "$gen/$c/$t.bvh"
+      while [ "$(jobs -rp | wc -l)" -ge "$jobs" ]; do wait -n || die "generate failed ($c)"; done
+      generate_one "$db" "$models" "$test_dir" "$gen" "$c" "$t" &
+      pids+=("$!")
     done
   done
+  for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || { [ $? -eq 127 ] || die "generate failed"; }; done
+  printf 'generated %d condition(s) x %d take(s)\n' "${#conditions[@]}" "$#"
 }
 
 # reconstruct_all MODELS TEST_DIR GEN_DIR TAKES...: the natural takes through the VQ-VAE and back

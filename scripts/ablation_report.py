@@ -22,6 +22,7 @@ import json
 import math
 import os
 import platform
+import random
 import re
 import shutil
 import subprocess
@@ -277,12 +278,57 @@ def table(evals: dict[str, dict], rules: bool) -> tuple[list[str], dict[str, set
     return lines, used
 
 
+def _take_excess(ev: dict) -> list[tuple[float, int]] | None:
+    """Per generated file (a held-out take, in the order eval was given them): hits above the
+    control's hits, and beats."""
+    files = _get(ev, "speech.generated.files")
+    if not isinstance(files, list) or not files:
+        return None
+    out = []
+    for f in files:
+        a = f.get("audio_appropriateness") if isinstance(f, dict) else None
+        if not isinstance(a, dict) or not all(k in a for k in ("hits", "control_hits", "beats")):
+            return None
+        out.append((float(a["hits"]) - float(a["control_hits"]), int(a["beats"])))
+    return out
+
+
+BOOTSTRAP_RESAMPLES = 10_000
+BOOTSTRAP_SEED = 0
+
+
+def take_bootstrap(cond: list[tuple[float, int]], base: list[tuple[float, int]],
+                   resamples: int = BOOTSTRAP_RESAMPLES, seed: int = BOOTSTRAP_SEED):
+    """The 2.5 and 97.5 percentiles of (excess of `cond` − excess of `base`) over beats, with the
+    held-out takes resampled with replacement, the same takes for both (paired): the beats of
+    one take stay together, so their clustering is in the interval. None when the two do not
+    pair take by take (other lengths, or other beat counts)."""
+    if len(cond) != len(base) or any(c[1] != b[1] for c, b in zip(cond, base)):
+        return None
+    rng = random.Random(seed)
+    n = len(cond)
+    diffs = [c[0] - b[0] for c, b in zip(cond, base)]
+    beats = [c[1] for c in cond]
+    stats = []
+    for _ in range(resamples):
+        idx = [rng.randrange(n) for _ in range(n)]
+        total = sum(beats[i] for i in idx)
+        if total:
+            stats.append(sum(diffs[i] for i in idx) / total)
+    if not stats:
+        return None
+    stats.sort()
+    def pct(q):
+        return stats[min(len(stats) - 1, int(q * len(stats)))]
+    return pct(0.025), pct(0.975)
+
+
 def margins(evals: dict[str, dict]) -> list[str]:
     """How far each condition's audio appropriateness above control lies from the mismatched
-    baseline's, with the binomial standard error of the shares (the control, an average over
-    100 shuffles, varies far less and is left out). The error treats the two shares as
-    independent, though both count the same beats and beats cluster within takes: a guide to
-    the noise, not an exact test."""
+    baseline's. Two intervals: one from the binomial standard error of the shares (the control,
+    an average over 100 shuffles, varies far less and is left out), treating the two shares as
+    independent; and a paired bootstrap over the held-out takes (`take_bootstrap`), which keeps
+    each take's beats together."""
     def get(ev, key):
         v, _ = lookup(ev, [f"speech.generated.pooled.audio_appropriateness.{key}"])
         return float(v) if v is not None else None
@@ -294,6 +340,7 @@ def margins(evals: dict[str, dict]) -> list[str]:
     if None in (b_above, b_share, b_n) or b_n == 0:
         return []
     b_var = b_share * (1 - b_share) / b_n
+    b_takes = _take_excess(base)
     rows = []
     for cond, label in CONDITIONS:
         ev = evals.get(cond)
@@ -304,16 +351,23 @@ def margins(evals: dict[str, dict]) -> list[str]:
             continue
         d = above - b_above
         se = math.sqrt(share * (1 - share) / n + b_var)
+        c_takes = _take_excess(ev)
+        boot = take_bootstrap(c_takes, b_takes) if c_takes and b_takes else None
+        boot_cell = f"{boot[0]:+.3f} to {boot[1]:+.3f}" if boot else "—"
         rows.append(f"| {label} | {above:+.3f} | {d:+.3f} | {se:.3f} | "
-                    f"{d - 1.96 * se:+.3f} to {d + 1.96 * se:+.3f} |")
+                    f"{d - 1.96 * se:+.3f} to {d + 1.96 * se:+.3f} | {boot_cell} |")
     if not rows:
         return []
     return ["Audio appropriateness above control against the mismatched baseline "
             f"({b_above:+.3f}), computed here from the JSONs above: the difference, its standard "
-            "error (binomial, of the two shares over their beats, taken as independent) and a "
-            "95 % interval.", "",
-            "| condition | above control | minus mismatched | standard error | 95 % interval |",
-            "|---|---:|---:|---:|---:|"] + rows + [""]
+            "error (binomial, of the two shares over their beats, taken as independent) with its "
+            "95 % interval, and a 95 % interval from a paired bootstrap over the held-out takes "
+            f"({BOOTSTRAP_RESAMPLES:,} resamples of the takes with replacement, the same takes for "
+            f"the condition and the baseline, Python `random.Random({BOOTSTRAP_SEED})`), which keeps "
+            "each take's beats together.", "",
+            "| condition | above control | minus mismatched | standard error | 95 % interval "
+            "(binomial) | 95 % interval (bootstrap over takes) |",
+            "|---|---:|---:|---:|---:|---:|"] + rows + [""]
 
 
 def read_evals(d: Path) -> dict[str, dict]:

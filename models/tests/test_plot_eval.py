@@ -202,10 +202,43 @@ def test_margins_against_the_mismatched_baseline():
     lines = rep.margins({"full": ev(0.5, 0.2, 100), "no_text": ev(0.5, 0.05, 100),
                          "mismatched": ev(0.5, 0.05, 100)})
     # difference 0.15, standard error sqrt(2 * 0.25 / 100) = 0.0707, 1.96 of it 0.1386
-    assert "| full system | +0.200 | +0.150 | 0.071 | +0.011 to +0.289 |" in lines
-    assert "| without text | +0.050 | +0.000 | 0.071 | -0.139 to +0.139 |" in lines
+    # no per-take files in these JSONs: no bootstrap interval
+    assert "| full system | +0.200 | +0.150 | 0.071 | +0.011 to +0.289 | — |" in lines
+    assert "| without text | +0.050 | +0.000 | 0.071 | -0.139 to +0.139 | — |" in lines
     assert not any(ln.startswith("| mismatched") for ln in lines)
     assert rep.margins({"full": ev(0.5, 0.2, 100)}) == []
+
+
+def test_take_bootstrap_keeps_takes_together():
+    rep = _report_module()
+    # take A: 10 hits above control more than the baseline over 100 beats, take B: none. A
+    # resample is AA (0.10), AB or BA (0.05) or BB (0.00), BB and AA a quarter of the time each.
+    assert rep.take_bootstrap([(12.0, 100), (3.0, 100)], [(2.0, 100), (3.0, 100)]) == (0.0, 0.1)
+    # every take the same: the interval is that one value
+    lo, hi = rep.take_bootstrap([(5.0, 50)] * 6, [(1.0, 50)] * 6)
+    assert lo == hi == 4.0 / 50
+    # takes that do not pair (another beat count, another number of takes): no interval
+    assert rep.take_bootstrap([(1.0, 10)], [(1.0, 11)]) is None
+    assert rep.take_bootstrap([(1.0, 10)], [(1.0, 10), (0.0, 10)]) is None
+
+
+def test_margins_bootstrap_from_the_per_take_files():
+    rep = _report_module()
+
+    def ev(files):
+        hits = sum(h for h, _, _ in files)
+        ctrl = sum(c for _, c, _ in files)
+        beats = sum(b for _, _, b in files)
+        app = {"share": hits / beats, "above_control": (hits - ctrl) / beats, "beats": beats}
+        per = [{"audio_appropriateness": {"hits": h, "control_hits": c, "beats": b}}
+               for h, c, b in files]
+        return {"speech": {"generated": {"pooled": {"audio_appropriateness": app}, "files": per}}}
+
+    full = ev([(50, 30.0, 100), (50, 30.0, 100)])
+    base = ev([(40, 30.0, 100), (40, 30.0, 100)])
+    lines = rep.margins({"full": full, "mismatched": base})
+    row = next(ln for ln in lines if ln.startswith("| full system"))
+    assert row.endswith("| +0.100 to +0.100 |")
 
 
 def test_sentence_overlap_and_speed_hist_finder(tmp_path):
