@@ -231,12 +231,29 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} logical CPUs{mem}, {platform.system()} {platform.release()}"
 
 
-def git_commit(repo: Path) -> str:
+def _own_outputs(repo: Path, doc: Path, png_dir: Path) -> tuple[str, ...]:
+    """The report's page and PNG folder as git paths, where they lie inside the repository."""
+    out = []
+    for p, folder in ((doc, False), (png_dir, True)):
+        try:
+            rel = p.resolve().relative_to(repo.resolve()).as_posix()
+        except ValueError:
+            continue
+        out.append(rel + "/" if folder else rel)
+    return tuple(out)
+
+
+def git_commit(repo: Path, outputs: tuple[str, ...] = ()) -> str:
+    """HEAD, and whether tracked files other than this report's own `outputs` (paths relative to
+    the repository, a folder ending in "/") differ from it: a rerun rewrites those."""
     try:
         h = subprocess.run(["git", "-C", str(repo), "rev-parse", "--short=12", "HEAD"], check=True,
                            capture_output=True, text=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True).stdout.strip()
+        status = subprocess.run(["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
+                                capture_output=True, text=True).stdout.splitlines()
+        changed = [ln[3:] for ln in status if len(ln) > 3]
+        dirty = [f for f in changed
+                 if not any(f == o or (o.endswith("/") and f.startswith(o)) for o in outputs)]
         return h + (" (with uncommitted changes)" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
@@ -391,7 +408,7 @@ def report(out_dir: Path, doc: Path, png_dir: Path, command: str) -> Path:
          "every number below is the number literal of an eval JSON that `qpgesture eval` wrote "
          "under the output folder, copied as written. Rerun the command to rebuild this page.", "",
          f"- date: {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}",
-         f"- commit: {git_commit(repo)}",
+         f"- commit: {git_commit(repo, _own_outputs(repo, doc, png_dir))}",
          f"- machine: {machine()}", ""]
     used_all: dict[str, set] = {}
     for title, evals, rules, blurb in (

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -261,3 +262,24 @@ def test_sentence_overlap_and_speed_hist_finder(tmp_path):
     (plots / "beats.json").write_text(json.dumps({"onsets": [0.1]}))
     (plots / "speed.json").write_text(json.dumps({"joints": {"A": {"bin_width": 1, "natural": [1], "generated": [1]}}}))
     assert rep.find_speed_hist(plots).name == "speed.json"
+
+
+def test_commit_line_ignores_the_reports_own_outputs(tmp_path):
+    rep = _report_module()
+    repo = tmp_path / "repo"
+    (repo / "docs" / "eval").mkdir(parents=True)
+    (repo / "scripts").mkdir()
+    files = {"docs/EVALUATION.md": "old", "docs/eval/a.png": "old", "scripts/x.sh": "old"}
+    for f, text in files.items():
+        (repo / f).write_text(text)
+    git = ["git", "-C", str(repo), "-c", "user.name=t", "-c", "user.email=t@t"]
+    subprocess.run(git[:3] + ["init", "-q"], check=True)
+    subprocess.run(git + ["add", "."], check=True)
+    subprocess.run(git + ["commit", "-q", "-m", "x"], check=True)
+    outputs = rep._own_outputs(repo, repo / "docs" / "EVALUATION.md", repo / "docs" / "eval")
+    assert outputs == ("docs/EVALUATION.md", "docs/eval/")
+    (repo / "docs" / "EVALUATION.md").write_text("new")
+    (repo / "docs" / "eval" / "a.png").write_text("new")
+    assert "uncommitted" not in rep.git_commit(repo, outputs)
+    (repo / "scripts" / "x.sh").write_text("new")
+    assert rep.git_commit(repo, outputs).endswith("(with uncommitted changes)")
