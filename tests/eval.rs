@@ -418,6 +418,8 @@ fn the_two_real_takes_report_every_motion_metric() {
         Some("skipped") => assert!(r["fgd_feature"]["reason"].is_string()),
         other => panic!("fgd_feature status {other:?}"),
     }
-    // The BEAT take is upsampled from 15 fps: said in the notes.
-    assert!(r["notes"].to_string().contains("upsampled from 15"));
+    // The BEAT take is upsampled from 15 fps: said in the notes, in one readable sentence.
+    let notes = r["notes"].to_string();
+    assert!(notes.contains("upsampled from 15"), "{notes}");
+    assert!(notes.contains("only at source frames"), "{notes}");
 }

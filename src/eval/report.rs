@@ -168,7 +168,8 @@ pub fn evaluate(
     for t in nat.iter().chain(&gen) {
         if t.info.source_fps < fps {
             notes.push(format!(
-                "{}: upsampled from {} to {fps} fps; interpolated frames bend only at source                  frames, which biases jerk, acceleration and join smoothness",
+                "{}: upsampled from {} to {fps} fps; interpolated frames bend only at source \
+                 frames, which biases jerk, acceleration and join smoothness",
                 t.info.path.display(),
                 t.info.source_fps
             ));
