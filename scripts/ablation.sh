@@ -30,6 +30,15 @@ export PYTHONPATH="$repo/models${PYTHONPATH:+:$PYTHONPATH}"
 seed="${SEED:-0}"
 threads="${THREADS:-1}"
 jobs="${JOBS:-$(nproc)}"
+[[ "$jobs" =~ ^[1-9][0-9]*$ ]] || { echo "ablation: JOBS must be a positive integer, not '$jobs'" >&2; exit 2; }
+# A generate still running when the study stops (a failure, Ctrl-C) is stopped with it, so that
+# a rerun never has two writers on one temporary file.
+stop_jobs() {
+  local p
+  for p in $(jobs -p); do pkill -P "$p" 2>/dev/null; kill "$p" 2>/dev/null; done
+  return 0
+}
+trap stop_jobs EXIT
 beat="$repo/../shared/data/beat"
 conditions=(full no_audio no_text no_phase cosine mismatched)
 declare -A cond_flags=([full]="" [no_audio]="--no-audio" [no_text]="--no-text" [no_phase]="--no-phase"
@@ -71,14 +80,16 @@ stage() {
 # generate_one DB MODELS TEST_DIR GEN_DIR COND TAKE: one take under one condition.
 generate_one() {
   local db="$1" models="$2" test_dir="$3" gen="$4" c="$5" t="$6"
+  # Temporary names of this process's own, so that no two writers ever share one.
+  local tmp="$gen/$c/$t.tmp.$BASHPID"
   # shellcheck disable=SC2086  # the flags are words
   "$bin" generate --audio "$test_dir/$t.wav" --words "$test_dir/$t.json" --db "$db" --models "$models" \
     --seed "$seed" --threads "$threads" ${cond_flags[$c]} \
-    --out "$gen/$c/$t.tmp.bvh" --codes "$gen/$c/$t.tmp.codes.json" >"$gen/$c/$t.log" 2>&1 \
-    || { cat "$gen/$c/$t.log" >&2; return 1; }
-  mv "$gen/$c/$t.tmp.codes.json" "$gen/$c/$t.codes.json"
-  mv "$gen/$c/$t.tmp.bvh" "$gen/$c/$t.bvh"
-  rm -f "$gen/$c/$t.log"
+    --out "$tmp.bvh" --codes "$tmp.codes.json" >"$tmp.log" 2>&1 \
+    || { cat "$tmp.log" >&2; return 1; }
+  mv "$tmp.codes.json" "$gen/$c/$t.codes.json"
+  mv "$tmp.bvh" "$gen/$c/$t.bvh"
+  rm -f "$tmp.log"
 }
 
 # generate_all DB MODELS TEST_DIR GEN_DIR TAKES...: every condition for every take, $jobs at a
@@ -90,12 +101,23 @@ generate_all() {
     mkdir -p "$gen/$c"
     for t in "$@"; do
       [ -f "$gen/$c/$t.bvh" ] && [ -f "$gen/$c/$t.codes.json" ] && continue
-      while [ "$(jobs -rp | wc -l)" -ge "$jobs" ]; do wait -n || die "generate failed ($c)"; done
+      while [ "$(jobs -rp | wc -l)" -ge "$jobs" ]; do
+        wait -n || die "a generate failed (its output is above)"
+      done
       generate_one "$db" "$models" "$test_dir" "$gen" "$c" "$t" &
       pids+=("$!")
     done
   done
-  for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || { [ $? -eq 127 ] || die "generate failed"; }; done
+  # 127: a job `wait -n` reaped already (its failure would have stopped the loop above).
+  for pid in "${pids[@]}"; do
+    wait "$pid" || { [ $? -eq 127 ] || die "a generate failed (its output is above)"; }
+  done
+  # Whatever the shell remembered of the jobs: every output must be there.
+  for c in "${conditions[@]}"; do
+    for t in "$@"; do
+      [ -f "$gen/$c/$t.bvh" ] && [ -f "$gen/$c/$t.codes.json" ] || die "no output for $c/$t"
+    done
+  done
   printf 'generated %d condition(s) x %d take(s)\n' "${#conditions[@]}" "$#"
 }
 
@@ -159,7 +181,7 @@ do_synth() {
 stage "synthetic corpus ($((n_train + n_test)) takes, $n_train train + $n_test held out)" "$corpus_all" do_synth
 
 do_default_check() {
-  # takes 0..23 of the 48-take corpus against the 24-minute default corpus, file by file
+  # takes 0..23 of the 96-take corpus against the 24-minute default corpus, file by file
   rm -rf "$syn/default.tmp"
   "$bin" synth-corpus --out "$syn/default.tmp" --seed 1 --minutes 24
   "$py" - "$syn/default.tmp/corpus.json" "$corpus_all/corpus.json" >"$syn/default_check.json.tmp" <<'EOF'

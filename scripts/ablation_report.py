@@ -245,15 +245,15 @@ def _own_outputs(repo: Path, doc: Path, png_dir: Path) -> tuple[str, ...]:
 
 def git_commit(repo: Path, outputs: tuple[str, ...] = ()) -> str:
     """HEAD, and whether tracked files other than this report's own `outputs` (paths relative to
-    the repository, a folder ending in "/") differ from it: a rerun rewrites those."""
+    the repository, a folder ending in "/") differ from it: a rerun rewrites those. Git itself
+    leaves the outputs out (pathspec `:(exclude)`), so renames and quoted names need no parsing."""
     try:
         h = subprocess.run(["git", "-C", str(repo), "rev-parse", "--short=12", "HEAD"], check=True,
                            capture_output=True, text=True).stdout.strip()
-        status = subprocess.run(["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
-                                capture_output=True, text=True).stdout.splitlines()
-        changed = [ln[3:] for ln in status if len(ln) > 3]
-        dirty = [f for f in changed
-                 if not any(f == o or (o.endswith("/") and f.startswith(o)) for o in outputs)]
+        excludes = [f":(exclude){o.rstrip('/')}" for o in outputs]
+        dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain",
+                                "--untracked-files=no", "--", ".", *excludes],
+                               capture_output=True, text=True).stdout.strip()
         return h + (" (with uncommitted changes)" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
@@ -335,9 +335,13 @@ def take_bootstrap(cond: list[tuple[float, int]], base: list[tuple[float, int]],
     if not stats:
         return None
     stats.sort()
-    def pct(q):
-        return stats[min(len(stats) - 1, int(q * len(stats)))]
-    return pct(0.025), pct(0.975)
+    return percentile_lower(stats, 0.025), percentile_lower(stats, 0.975)
+
+
+def percentile_lower(sorted_values: list[float], q: float) -> float:
+    """numpy's `percentile(..., method="lower")` at fraction q of sorted values: the element at
+    floor(q·(n − 1)), so that q and 1 − q sit symmetrically."""
+    return sorted_values[math.floor(q * (len(sorted_values) - 1))]
 
 
 def margins(evals: dict[str, dict]) -> list[str]:

@@ -141,6 +141,14 @@ fn identical_sets_give_zero_distances_and_different_ones_do_not() {
         diff["hellinger"]
     );
     assert!(f(&diff["fgd_raw"]["distance"]) > 1.0);
+    // b at 30 fps is brought to a's 60: said in the notes, in one readable sentence.
+    let notes = diff["notes"].to_string();
+    assert!(
+        notes.contains(
+            "upsampled from 30 to 60 fps; interpolated frames bend only at source frames"
+        ),
+        "{notes}"
+    );
     // Larger, faster swings: more diverse and jerkier.
     assert!(
         f(&diff["diversity"]["generated"]["pooled"]) > f(&diff["diversity"]["natural"]["pooled"])

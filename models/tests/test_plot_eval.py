@@ -269,17 +269,42 @@ def test_commit_line_ignores_the_reports_own_outputs(tmp_path):
     repo = tmp_path / "repo"
     (repo / "docs" / "eval").mkdir(parents=True)
     (repo / "scripts").mkdir()
-    files = {"docs/EVALUATION.md": "old", "docs/eval/a.png": "old", "scripts/x.sh": "old"}
-    for f, text in files.items():
-        (repo / f).write_text(text)
-    git = ["git", "-C", str(repo), "-c", "user.name=t", "-c", "user.email=t@t"]
-    subprocess.run(git[:3] + ["init", "-q"], check=True)
+    files = ["docs/EVALUATION.md", "docs/eval/a.png", "docs/eval/b c.png", "scripts/x.sh",
+             "scripts/y z.sh"]
+    for f in files:
+        (repo / f).write_text("old")
+    git = ["git", "-C", str(repo), "-c", "user.name=t", "-c", "user.email=t@t",
+           "-c", "commit.gpgsign=false"]
+    subprocess.run(git + ["init", "-q"], check=True)
     subprocess.run(git + ["add", "."], check=True)
     subprocess.run(git + ["commit", "-q", "-m", "x"], check=True)
+
+    def reset():
+        subprocess.run(git + ["reset", "-q", "--hard"], check=True)
+
     outputs = rep._own_outputs(repo, repo / "docs" / "EVALUATION.md", repo / "docs" / "eval")
     assert outputs == ("docs/EVALUATION.md", "docs/eval/")
-    (repo / "docs" / "EVALUATION.md").write_text("new")
-    (repo / "docs" / "eval" / "a.png").write_text("new")
+    # the report's own page and PNGs (one with a space in its name, which git quotes): clean
+    for f in ("docs/EVALUATION.md", "docs/eval/a.png", "docs/eval/b c.png"):
+        (repo / f).write_text("new")
     assert "uncommitted" not in rep.git_commit(repo, outputs)
-    (repo / "scripts" / "x.sh").write_text("new")
-    assert rep.git_commit(repo, outputs).endswith("(with uncommitted changes)")
+    # anything else: a script, one with a space, a PNG renamed out of the folder
+    for change in ("scripts/x.sh", "scripts/y z.sh", "rename"):
+        reset()
+        if change == "rename":
+            subprocess.run(git + ["mv", "docs/eval/a.png", "scripts/a.png"], check=True)
+        else:
+            (repo / change).write_text("new")
+        assert rep.git_commit(repo, outputs).endswith("(with uncommitted changes)"), change
+
+
+def test_bootstrap_percentiles_are_numpys_lower_and_symmetric():
+    rep = _report_module()
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 7, 40, 10_000):
+        values = sorted(rng.normal(size=n).tolist())
+        for q in (0.0, 0.025, 0.5, 0.975, 1.0):
+            assert rep.percentile_lower(values, q) == np.percentile(values, 100 * q, method="lower")
+    # 10,000 resamples: the 250th value from the bottom and the 250th from the top
+    assert rep.percentile_lower(list(range(10_000)), 0.025) == 249
+    assert rep.percentile_lower(list(range(10_000)), 0.975) == 9_749
