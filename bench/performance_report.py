@@ -178,8 +178,9 @@ class Report:
         self.w()
         self.w("One matching step (`benches/matching_step.rs`) on the benchmark's deterministic synthetic")
         self.w("databases (bench/README.md: 27,000 code positions per hour, clips of 20–80 positions, 512")
-        layouts = sorted({str(r.get("audio_window", "?")) for _, r in runs})
-        self.w(f"codes, {'/'.join(layouts)}-symbol audio windows (the default database's layout), 384-d text, 16-d phase), with the matcher index as")
+        layouts = sorted({f"{r.get('audio_window', '?')}-symbol audio windows (layout "
+                          f"`{r.get('audio_layout', '?')}`)" for _, r in runs})
+        self.w(f"codes, {' / '.join(layouts)}, 384-d text, 16-d phase), with the matcher index as")
         self.w("`Database::match_data` hands it out. Each size: a stream advancing through 256 varied")
         self.w("queries, 50 untimed steps, then the timed ones; single-threaded (one core). Before timing, the")
         self.w("first 100 indexed steps of each variant were checked to choose exactly what the plain data")
@@ -262,9 +263,11 @@ class Report:
             self.w("scikit-learn version; the authors report about 5 minutes for 24 s of audio (45 steps, about")
             self.w("6.7 s per step) on their own per-speaker database.")
             self.w()
-        self.w("Commands (the Rust side is the benchmark run of the same size above):")
+        self.w("Commands (the Rust side is the benchmark run on the authors' layout, which also exports")
+        self.w("the database the Python loop reads):")
         self.w()
-        self.cmds(*[f"authors {hours_key(p.stem):g} h" for p in files])
+        self.cmds(*[c for p in files for c in (f"step {hours_key(p.stem):g} h, authors' layout",
+                                               f"authors {hours_key(p.stem):g} h")])
         self.w()
 
     def build(self):
@@ -465,7 +468,8 @@ class Report:
         self.w("## Raw outputs")
         self.w()
         self.w("`scripts/performance.sh` keeps, in its output folder (default `out/performance`, not")
-        self.w("committed): `machine.txt`, `load.txt`, `commands.txt`; `bench/step_*h.{json,log}`;")
+        self.w("committed): `machine.txt`, `load.txt`, `commands.txt`; `bench/step_*h.{json,log}` and, on")
+        self.w("the authors' layout, `bench/paper_*h.{json,log}`;")
         self.w("`authors/authors_*h.{json,log}`; `build/` (`/usr/bin/time` JSON, logs, `db info`);")
         self.w("`server/` (`/proc` status lines, `/v1/info`, `/metrics`); `loadtest/` (each run's `--json`")
         self.w("report, RSS samples, CPU ticks).")

@@ -86,7 +86,7 @@ generate_one() {
   "$bin" generate --audio "$test_dir/$t.wav" --words "$test_dir/$t.json" --db "$db" --models "$models" \
     --seed "$seed" --threads "$threads" ${cond_flags[$c]} \
     --out "$tmp.bvh" --codes "$tmp.codes.json" >"$tmp.log" 2>&1 \
-    || { cat "$tmp.log" >&2; return 1; }
+    || { cat "$tmp.log" >&2; rm -f "$tmp".*; return 1; }
   mv "$tmp.codes.json" "$gen/$c/$t.codes.json"
   mv "$tmp.bvh" "$gen/$c/$t.bvh"
   rm -f "$tmp.log"
@@ -96,7 +96,7 @@ generate_one() {
 # time (resumable: a take whose outputs exist is skipped; any failure stops the study).
 generate_all() {
   local db="$1" models="$2" test_dir="$3" gen="$4"; shift 4
-  local c t pid pids=()
+  local c t
   for c in "${conditions[@]}"; do
     mkdir -p "$gen/$c"
     for t in "$@"; do
@@ -105,17 +105,13 @@ generate_all() {
         wait -n || die "a generate failed (its output is above)"
       done
       generate_one "$db" "$models" "$test_dir" "$gen" "$c" "$t" &
-      pids+=("$!")
     done
   done
-  # 127: a job `wait -n` reaped already (its failure would have stopped the loop above).
-  for pid in "${pids[@]}"; do
-    wait "$pid" || { [ $? -eq 127 ] || die "a generate failed (its output is above)"; }
-  done
-  # Whatever the shell remembered of the jobs: every output must be there.
+  wait
+  # The last jobs' statuses are not looked at: their outputs are.
   for c in "${conditions[@]}"; do
     for t in "$@"; do
-      [ -f "$gen/$c/$t.bvh" ] && [ -f "$gen/$c/$t.codes.json" ] || die "no output for $c/$t"
+      [ -f "$gen/$c/$t.bvh" ] && [ -f "$gen/$c/$t.codes.json" ] || die "no output for $c/$t (a generate failed; its output is above)"
     done
   done
   printf 'generated %d condition(s) x %d take(s)\n' "${#conditions[@]}" "$#"

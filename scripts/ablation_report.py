@@ -351,8 +351,9 @@ def margins(evals: dict[str, dict]) -> list[str]:
     independent; and a paired bootstrap over the held-out takes (`take_bootstrap`), which keeps
     each take's beats together."""
     def get(ev, key):
-        v, _ = lookup(ev, [f"speech.generated.pooled.audio_appropriateness.{key}"])
-        return float(v) if v is not None else None
+        # the same place `_take_excess` reads the per-take counts from
+        v = _get(ev, f"speech.generated.pooled.audio_appropriateness.{key}")
+        return float(v) if _is_number(v) else None
 
     base = evals.get("mismatched")
     if base is None:

@@ -36,7 +36,7 @@ options:
   --threads N           torch and ONNX Runtime threads (default 1; see docs/OWN_SPEAKER.md)
   --mirror              put the left/right mirror image of every take into the database too
   --audio-features      store log-mel audio features in the database too (for generate's
-                        --audio-metric cosine ablation; 864 bytes a code position)
+                        --audio-metric cosine ablation; 1,536 bytes a code position)
   --no-train-mirror     train without the mirrored copies (by default they double the data)
   --fit-mel-pq          fit the mel-pq audio quantizer on these takes instead of copying the
                         default one (needs many minutes of speech to beat the default)

@@ -117,6 +117,7 @@ for h in "${hours[@]}"; do
         QPGESTURE_BENCH_STEPS="$steps" QPGESTURE_BENCH_JSON="$out/bench/paper_${h}h.json" \
         QPGESTURE_BENCH_EXPORT="$export_root/${h}h" cargo bench --quiet --bench matching_step -- none 2>&1 \
         | tee "$out/bench/paper_${h}h.log"
+      load "step ${h} h, authors' layout" after
       load "authors ${h} h" before
       run "authors ${h} h" "$py" bench/authors_loop.py "$export_root/${h}h" --steps "$py_steps" --max-seconds 60 \
         --json "$out/authors/authors_${h}h.json" 2>&1 | tee "$out/authors/authors_${h}h.log"

@@ -14,8 +14,10 @@ padding: `T = floor((N - 400) / 160) + 1`, none below 400 samples):
 K is 16 by default, not vq-wav2vec's 320: the matcher compares windows of folded token pairs by
 Levenshtein distance, which only counts exact symbol matches. With 320 × 320 symbols a window
 shares one or two symbols with its nearest database window; with 16 × 16 the distance ranks
-windows by how alike they sound, and the synthetic speaker's gestures follow the speech more
-closely (docs/EVALUATION.md). `--codes 320` gives the paper's size.
+windows by how alike they sound. Measured on 8 of the synthetic speaker's held-out takes (9 code
+centres a window): the audio candidate's segment had a beat where the speech has one +0.20
+above a random offset in it with 16 codes, +0.145 with 320 (a study of the evaluation issue's
+notes, not on a docs page). `--codes 320` gives the paper's size.
 
 `fit-mel-pq` fits the constants and centroids on corpus speech (training-tensors `audio`, or
 WAV files), holds the last 10 % of every take out and reports codebook usage and perplexity per
@@ -193,10 +195,11 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def add_fit_args(p: argparse.ArgumentParser) -> None:
+def add_fit_args(p: argparse.ArgumentParser, codes: int = K) -> None:
+    """The options every `fit-*` command shares; `codes` is its default codes per group."""
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--codes", type=int, default=K, help=f"codes per group (default {K})")
+    p.add_argument("--codes", type=int, default=codes, help=f"codes per group (default {codes})")
     p.add_argument("--val-fraction", type=float, default=0.1,
                    help="tail of every take held out for the metrics (default 0.1)")
     p.add_argument("--algorithm", choices=["minibatch", "full"], default="minibatch",

@@ -189,7 +189,7 @@ def register(sub) -> None:
     p.add_argument("--wav", nargs="+", metavar="DIR_OR_FILE",
                    help="WAV files or folders (with --tensors: added to its audio)")
     p.add_argument("--tensors", metavar="FILE", help="training-tensors file (its `audio`)")
-    add_fit_args(p)
+    add_fit_args(p, codes=K)
     p.set_defaults(func=run)
 
 

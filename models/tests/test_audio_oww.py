@@ -85,3 +85,15 @@ def test_fit_writes_card(tmp_path):
     assert (p["kind"], p["groups"], p["hop"], p["receptive_field"], p["token_rate"]) == \
         ("oww-kmeans", [24, 24], 1280, 12512, 12.5)
     assert 1.0 <= m["held_out"]["group0"]["perplexity"] <= 24
+
+
+def test_the_fit_commands_default_to_their_own_codebook_sizes():
+    from qpgesture_models import audio_melpq, audio_oww
+    from qpgesture_models.cli import build_parser
+
+    parser = build_parser()
+    oww = parser.parse_args(["fit-oww-kmeans", "--out", "x"])
+    melpq = parser.parse_args(["fit-mel-pq", "--out", "x"])
+    # oww-kmeans keeps vq-wav2vec's 320 a group; mel-pq fits 16 by default
+    assert (oww.codes, audio_oww.K) == (320, 320)
+    assert (melpq.codes, audio_melpq.K) == (16, 16)

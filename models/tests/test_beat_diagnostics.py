@@ -16,8 +16,9 @@ def test_window_offsets_follow_the_database_settings():
     off = bd.window_offsets({"audio_window_samples": 16, "audio_samples_per_code": 2})
     assert len(off) == 16 and off[0] == -3.75 and off[-1] == 3.75
     assert np.allclose(np.diff(off), 0.5)
-    # a header from before the settings: the 9 code centres
-    assert list(bd.window_offsets({"audio_codes_before": 4})) == list(range(-4, 5))
+    # a header from before the settings (its old fields are ignored): the 9 code centres
+    old = {"audio_codes_before": 4, "audio_codes_after": 4, "audio_stride_codes": 1}
+    assert list(bd.window_offsets(old)) == list(range(-4, 5))
 
 
 def test_audio_windows_sample_the_nearest_frames():

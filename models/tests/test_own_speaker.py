@@ -8,7 +8,6 @@ the text encoder or (for the synthetic corpus) espeak-ng is missing.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import shutil
 import struct
@@ -17,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from script_loader import load_script
 
 REPO = Path(__file__).resolve().parents[2]
 SCRIPT = REPO / "scripts" / "own_speaker.sh"
@@ -25,10 +25,7 @@ BEAT = REPO.parent / "shared" / "data" / "beat"
 
 
 def helper():
-    spec = importlib.util.spec_from_file_location("own_speaker_train", REPO / "scripts" / "own_speaker_train.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("own_speaker_train")
 
 
 def write_wav(path: Path, seconds: float, rate: int = 16000, float32: bool = True, extra_chunk: bool = True):
