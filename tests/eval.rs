@@ -115,6 +115,14 @@ fn identical_sets_give_zero_distances_and_different_ones_do_not() {
         .as_str()
         .unwrap()
         .contains("no motion encoder card"));
+    // Liveliness at 15 fps for both sides; one file against itself: equal rows, Hellinger 0.
+    assert_eq!(f(&same["liveliness"]["fps"]), 15.0);
+    assert_eq!(
+        same["liveliness"]["natural"],
+        same["liveliness"]["generated"]
+    );
+    assert!(f(&same["liveliness"]["wrist_speed_hellinger"]) < 1e-6);
+    assert!(f(&same["liveliness"]["natural"][0]["wrist_speed_mean"]) > 5.0);
     // Smooth sinusoids do not notice the step grid: a ratio near 1.
     let ratio = f(&same["smoothness"]["generated"]["mean_ratio"]);
     assert!((ratio - 1.0).abs() < 0.2, "{ratio}");
@@ -149,6 +157,12 @@ fn identical_sets_give_zero_distances_and_different_ones_do_not() {
         ),
         "{notes}"
     );
+    // Larger, faster swings: faster wrists, a speed distribution of their own.
+    assert!(
+        f(&diff["liveliness"]["generated"][0]["wrist_speed_mean"])
+            > f(&diff["liveliness"]["natural"][0]["wrist_speed_mean"])
+    );
+    assert!(f(&diff["liveliness"]["wrist_speed_hellinger"]) > 0.1);
     // Larger, faster swings: more diverse and jerkier.
     assert!(
         f(&diff["diversity"]["generated"]["pooled"]) > f(&diff["diversity"]["natural"]["pooled"])
@@ -426,6 +440,30 @@ fn the_two_real_takes_report_every_motion_metric() {
         Some("skipped") => assert!(r["fgd_feature"]["reason"].is_string()),
         other => panic!("fgd_feature status {other:?}"),
     }
+    // The BEAT speaker's liveliness as measured when the measures were defined (rounded), and
+    // the two real speakers' wrist speeds near each other.
+    let l = &r["liveliness"]["natural"][0];
+    let near = |k: &str, want: f64, tol: f64| {
+        let v = f(&l[k]);
+        assert!(
+            (v - want).abs() <= tol,
+            "BEAT liveliness {k}: {v}, want {want} ± {tol}"
+        );
+    };
+    near("wrist_speed_mean", 55.7, 0.5);
+    near("wrist_speed_p95", 147.0, 2.0);
+    near("idle_right", 0.01, 0.01);
+    near("idle_left", 0.02, 0.01);
+    near("both_hands", 0.97, 0.01);
+    near("head_speed_mean", 9.1, 0.2);
+    near("wrist_above_head_max", 8.2, 0.3);
+    assert_eq!(l["gesture_space_cells"], 543);
+    assert_eq!(l["repeated_segments"], 0);
+    let h = f(&r["liveliness"]["wrist_speed_hellinger"]);
+    assert!(
+        (0.2..0.3).contains(&h),
+        "wrist-speed Hellinger BEAT vs ZEGGS {h}"
+    );
     // The BEAT take is upsampled from 15 fps: said in the notes, in one readable sentence.
     let notes = r["notes"].to_string();
     assert!(notes.contains("upsampled from 15"), "{notes}");

@@ -4,7 +4,9 @@
 //! and heading-free ([`positions`]). One module per metric, each documenting its definition:
 //! [`hellinger`] (joint-speed histograms), [`jerk`] (average jerk and acceleration),
 //! [`frechet`] (FGD on raw positions, and the formula for [`feature`]'s FGD on motion-encoder
-//! latents), [`diversity`] (BEAT's L1div) and [`smoothness`] (acceleration at step joins).
+//! latents), [`diversity`] (BEAT's L1div), [`smoothness`] (acceleration at step joins) and
+//! [`liveliness`] (wrist speeds, idle time, both hands, head motion, gesture space, repeats,
+//! wrist height, frame steps).
 //! [`report`] runs them all over two sets of BVH files ([`render`]: as text, [`plots`]: the
 //! data for plots); [`speech`] holds the metrics that need the speech (beat alignment, the
 //! synthetic speaker's appropriateness); [`corpus_positions`] writes the positions of a corpus
@@ -17,6 +19,7 @@ pub mod feature;
 pub mod frechet;
 pub mod hellinger;
 pub mod jerk;
+pub mod liveliness;
 pub mod plots;
 pub mod positions;
 pub mod render;

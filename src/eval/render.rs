@@ -25,6 +25,71 @@ fn smooth(s: &SmoothnessSide) -> String {
     format!("{} (per file: {})", num(s.mean_ratio), files.join(", "))
 }
 
+fn pct(v: Option<f64>) -> String {
+    v.map_or("n/a".into(), |x| format!("{:.0} %", 100.0 * x))
+}
+
+/// One row per file: the liveliness measures in the order of their definition.
+fn liveliness(s: &mut String, r: &EvalReport) {
+    let _ = writeln!(
+        s,
+        "\nLiveliness: {}",
+        r.definitions.get("liveliness").map_or("", |d| d)
+    );
+    let _ = writeln!(
+        s,
+        "  {:9} {:>11} {:>9} {:>9} {:>7} {:>7} {:>5} {:>7} {:>6} {:>9} {:>17} {:>9}  file",
+        "side",
+        "wrist cm/s",
+        "idle R",
+        "idle L",
+        "both",
+        "head",
+        "cells",
+        "repeats",
+        "above",
+        "jerk",
+        "step 1st/p99/max",
+        ""
+    );
+    let l = &r.liveliness;
+    for (side, rows, files) in [
+        ("natural", &l.natural, &r.natural),
+        ("generated", &l.generated, &r.generated),
+    ] {
+        for (row, file) in rows.iter().zip(files.iter()) {
+            let name = file.path.display();
+            let Some(v) = row else {
+                let _ = writeln!(s, "  {side:9} (under two frames)  {name}");
+                continue;
+            };
+            let _ = writeln!(
+                s,
+                "  {side:9} {:>5.1} / {:>3.0} {:>9} {:>9} {:>7} {:>7.1} {:>5} {:>7} {:>6.1} {:>9.0} {:>5.1}/{:>4.1}/{:>5.1} {:>9}  {name}",
+                v.wrist_speed_mean,
+                v.wrist_speed_p95,
+                pct(Some(v.idle_right)),
+                pct(Some(v.idle_left)),
+                pct(v.both_hands),
+                v.head_speed_mean,
+                v.gesture_space_cells,
+                v.repeated_segments,
+                v.wrist_above_head_max,
+                v.wrist_jerk_mean.unwrap_or(f64::NAN),
+                v.first_step,
+                v.step_p99,
+                v.step_max,
+                ""
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        "  wrist-speed Hellinger, natural vs generated: {}",
+        num(l.wrist_speed_hellinger)
+    );
+}
+
 pub fn render(r: &EvalReport) -> String {
     let mut s = String::new();
     let def = |k: &str| r.definitions.get(k).cloned().unwrap_or_default();
@@ -117,6 +182,7 @@ pub fn render(r: &EvalReport) -> String {
     );
     let _ = writeln!(s, "  natural   {}", smooth(&r.smoothness.natural));
     let _ = writeln!(s, "  generated {}", smooth(&r.smoothness.generated));
+    liveliness(&mut s, r);
     if !r.notes.is_empty() {
         s.push_str("\nnotes:\n");
         for n in &r.notes {

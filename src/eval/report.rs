@@ -9,6 +9,7 @@ use super::feature::{self, FeatureFgd, FeatureParams};
 use super::frechet::{self, FrechetReport};
 use super::hellinger::{self, HellingerReport, SpeedHistograms};
 use super::jerk::{average_acceleration, average_jerk, Summary};
+use super::liveliness::{self, LivelinessReport};
 use super::positions::{in_file, positions, read_bvh, EvalMotion};
 use super::smoothness::{join_smoothness, time_grid, JoinSmoothness};
 use crate::models::{MotionEncoder, SessionConfig};
@@ -87,6 +88,8 @@ pub struct EvalReport {
     pub fgd_feature: FeatureFgd,
     pub diversity: Sides<DiversityReport>,
     pub smoothness: SmoothnessReport,
+    /// How lively each file moves, at [`liveliness::FPS`].
+    pub liveliness: LivelinessReport,
     /// The speech-dependent metrics (`src/eval/speech`), filled in by the caller that has the
     /// audio; `None` (left out of the JSON) without.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -231,6 +234,13 @@ pub fn evaluate(
         natural: smooth(&nat_eval),
         generated: smooth(&gen_eval),
     };
+    let at_liveliness_rate = |takes: &[Take]| -> Result<Vec<EvalMotion>> {
+        takes
+            .iter()
+            .map(|t| positions(&t.motion, liveliness::FPS).map_err(|e| in_file(e, &t.info.path)))
+            .collect()
+    };
+    let liveliness = liveliness::report(&at_liveliness_rate(&nat)?, &at_liveliness_rate(&gen)?);
     let definitions = definitions(options, &hellinger, &fgd_feature);
     Ok(EvalReport {
         fps,
@@ -249,6 +259,7 @@ pub fn evaluate(
         fgd_feature,
         diversity,
         smoothness,
+        liveliness,
         speech: None,
         notes,
         speed_histograms,
@@ -395,6 +406,29 @@ fn definitions(
              each step join over the mean within steps; steps of {:.4} s from frame 0 (natural: \
              the same grid, a reference near 1)",
             options.step_seconds
+        ),
+    );
+    put(
+        "liveliness",
+        format!(
+            "at {} fps, wrists = RightHand/LeftHand, speeds |Δp|·fps: wrist speed mean and p95 \
+             (both wrists pooled, cm/s); idle = share of frames a wrist moves under {} cm/s; \
+             both_hands = share of the frames in which either wrist moves that both do; head \
+             speed mean (cm/s); gesture_space_cells = {} cm cubes either wrist visits in the \
+             first {} s; repeated_segments = moving {} s windows with another window at least \
+             as far away whose every frame has both wrists within {} cm; wrist_above_head_max \
+             (cm above the Head joint); frame step = the largest joint displacement between \
+             consecutive frames (cm): first, p99, max; wrist_jerk_mean = mean |Δ³p|·fps³ of \
+             the wrists (cm/s³); wrist_speed_hellinger: {} cm/s bins to {} cm/s plus overflow, \
+             natural pooled vs generated pooled",
+            liveliness::FPS,
+            liveliness::IDLE_CM_S,
+            liveliness::CELL_CM,
+            liveliness::SPACE_SECONDS,
+            liveliness::SEGMENT_SECONDS,
+            liveliness::REPEAT_CM,
+            liveliness::SPEED_BIN_CM_S,
+            liveliness::SPEED_MAX_CM_S
         ),
     );
     d
