@@ -20,8 +20,9 @@
 //! - `wrist_above_head_max`: the largest height of either wrist above the Head joint (cm;
 //!   negative when the wrists stay below it).
 //! - `first_step`, `step_p99`, `step_max`: a frame step is the largest displacement of any of
-//!   the 15 joints between consecutive frames (cm); the first one (frames 0 → 1), its 99th
-//!   percentile and its maximum.
+//!   the 15 joints between consecutive frames of the file at its own rate (cm; a pop is between
+//!   two of the file's frames, which resampling would hide); the first one (frames 0 → 1), its
+//!   99th percentile and its maximum.
 //! - `wrist_jerk_mean`: the mean over frames and both wrists of `|Δ³p| · fps³` (cm/s³).
 //!
 //! Between the natural and the generated files, `wrist_speed_hellinger` is the Hellinger
@@ -80,11 +81,17 @@ pub struct LivelinessReport {
     pub wrist_speed_hellinger: Option<f64>,
 }
 
-/// The report over motions already at [`FPS`].
-pub fn report(natural: &[EvalMotion], generated: &[EvalMotion]) -> LivelinessReport {
-    let hist = |takes: &[EvalMotion]| {
+/// One file's positions at [`FPS`] and at its own rate (for the frame steps).
+pub struct Rates {
+    pub at_fps: EvalMotion,
+    pub at_source: EvalMotion,
+}
+
+/// The report over every file's [`Rates`].
+pub fn report(natural: &[Rates], generated: &[Rates]) -> LivelinessReport {
+    let hist = |takes: &[Rates]| {
         let mut h = SpeedHistogram::new();
-        for m in takes {
+        for m in takes.iter().map(|r| &r.at_fps) {
             for w in WRISTS {
                 h.add_all(&joint_speeds(m, w));
             }
@@ -93,22 +100,28 @@ pub fn report(natural: &[EvalMotion], generated: &[EvalMotion]) -> LivelinessRep
     };
     LivelinessReport {
         fps: FPS,
-        natural: natural.iter().map(liveliness).collect(),
-        generated: generated.iter().map(liveliness).collect(),
+        natural: natural
+            .iter()
+            .map(|r| liveliness(&r.at_fps, &r.at_source))
+            .collect(),
+        generated: generated
+            .iter()
+            .map(|r| liveliness(&r.at_fps, &r.at_source))
+            .collect(),
         wrist_speed_hellinger: hist(natural).hellinger(&hist(generated)),
     }
 }
 
-/// One motion's liveliness at its own rate (the report gives it [`FPS`]); `None` under two
-/// frames.
-pub fn liveliness(m: &EvalMotion) -> Option<Liveliness> {
-    if m.len() < 2 {
+/// One motion's liveliness: `m` at its rate (the report gives it [`FPS`]), the frame steps
+/// from `source` (the same motion at the file's own rate); `None` under two frames in either.
+pub fn liveliness(m: &EvalMotion, source: &EvalMotion) -> Option<Liveliness> {
+    if m.len() < 2 || source.len() < 2 {
         return None;
     }
     let right = joint_speeds(m, RIGHT_WRIST);
     let left = joint_speeds(m, LEFT_WRIST);
     let pooled: Vec<f64> = right.iter().chain(&left).copied().collect();
-    let steps = frame_steps(m);
+    let steps = frame_steps(source);
     Some(Liveliness {
         wrist_speed_mean: mean(&pooled),
         wrist_speed_p95: percentile(&pooled, 0.95),
@@ -339,7 +352,8 @@ mod tests {
                 p
             })
             .collect();
-        let l = liveliness(&motion(frames)).unwrap();
+        let m = motion(frames);
+        let l = liveliness(&m, &m).unwrap();
         assert!((l.wrist_speed_mean - 13.125).abs() < 1e-9, "{l:?}");
         assert!((l.wrist_speed_p95 - 45.0).abs() < 1e-9);
         assert_eq!((l.idle_right, l.idle_left), (0.0, 0.75));
@@ -374,11 +388,13 @@ mod tests {
     /// count); a take of one frame has no liveliness.
     #[test]
     fn still_and_short_takes() {
-        let l = liveliness(&motion(vec![pose(); 40])).unwrap();
+        let still = motion(vec![pose(); 40]);
+        let l = liveliness(&still, &still).unwrap();
         assert_eq!((l.idle_right, l.idle_left, l.both_hands), (1.0, 1.0, None));
         assert_eq!((l.wrist_speed_mean, l.repeated_segments), (0.0, 0));
         assert_eq!(l.gesture_space_cells, 2);
-        assert_eq!(liveliness(&motion(vec![pose()])), None);
+        let one = motion(vec![pose()]);
+        assert_eq!(liveliness(&one, &one), None);
     }
 
     /// Both wrists circle with radius 10 cm, one turn every 2 s (31.4 cm/s); the whole
@@ -396,13 +412,16 @@ mod tests {
             p
         };
         let periodic = motion((0..60).map(|t| circle(t, 0.0)).collect());
-        assert_eq!(liveliness(&periodic).unwrap().repeated_segments, 32);
+        assert_eq!(
+            liveliness(&periodic, &periodic).unwrap().repeated_segments,
+            32
+        );
         let varied = motion(
             (0..60)
                 .map(|t| circle(t, if t >= 30 { 5.0 } else { 0.0 }))
                 .collect(),
         );
-        assert_eq!(liveliness(&varied).unwrap().repeated_segments, 0);
+        assert_eq!(liveliness(&varied, &varied).unwrap().repeated_segments, 0);
     }
 
     /// The 70 s take's gesture space counts only its first 60 s (900 frames): the right wrist
@@ -434,9 +453,13 @@ mod tests {
                 })
                 .collect(),
         );
-        let same = report(std::slice::from_ref(&slow), std::slice::from_ref(&slow));
+        let rates = |m: &EvalMotion| Rates {
+            at_fps: m.clone(),
+            at_source: m.clone(),
+        };
+        let same = report(&[rates(&slow)], &[rates(&slow)]);
         assert_eq!(same.wrist_speed_hellinger, Some(0.0));
-        let apart = report(&[slow], &[fast]);
+        let apart = report(&[rates(&slow)], &[rates(&fast)]);
         assert!((apart.wrist_speed_hellinger.unwrap() - 1.0).abs() < 1e-12);
     }
 }

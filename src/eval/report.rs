@@ -234,13 +234,20 @@ pub fn evaluate(
         natural: smooth(&nat_eval),
         generated: smooth(&gen_eval),
     };
-    let at_liveliness_rate = |takes: &[Take]| -> Result<Vec<EvalMotion>> {
+    let at_liveliness_rates = |takes: &[Take]| -> Result<Vec<liveliness::Rates>> {
+        let at =
+            |t: &Take, fps: f64| positions(&t.motion, fps).map_err(|e| in_file(e, &t.info.path));
         takes
             .iter()
-            .map(|t| positions(&t.motion, liveliness::FPS).map_err(|e| in_file(e, &t.info.path)))
+            .map(|t| {
+                Ok(liveliness::Rates {
+                    at_fps: at(t, liveliness::FPS)?,
+                    at_source: at(t, t.motion.fps)?,
+                })
+            })
             .collect()
     };
-    let liveliness = liveliness::report(&at_liveliness_rate(&nat)?, &at_liveliness_rate(&gen)?);
+    let liveliness = liveliness::report(&at_liveliness_rates(&nat)?, &at_liveliness_rates(&gen)?);
     let definitions = definitions(options, &hellinger, &fgd_feature);
     Ok(EvalReport {
         fps,
@@ -418,8 +425,8 @@ fn definitions(
              first {} s; repeated_segments = moving {} s windows with another window at least \
              as far away whose every frame has both wrists within {} cm; wrist_above_head_max \
              (cm above the Head joint); frame step = the largest joint displacement between \
-             consecutive frames (cm): first, p99, max; wrist_jerk_mean = mean |Δ³p|·fps³ of \
-             the wrists (cm/s³); wrist_speed_hellinger: {} cm/s bins to {} cm/s plus overflow, \
+             consecutive frames at the file's own rate (cm): first, p99, max; \
+             wrist_jerk_mean = mean |Δ³p|·fps³ of the wrists (cm/s³); wrist_speed_hellinger: {} cm/s bins to {} cm/s plus overflow, \
              natural pooled vs generated pooled",
             liveliness::FPS,
             liveliness::IDLE_CM_S,
