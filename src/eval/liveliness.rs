@@ -377,10 +377,8 @@ mod tests {
                 p
             })
             .collect();
-        let j = liveliness(&motion(frames))
-            .unwrap()
-            .wrist_jerk_mean
-            .unwrap();
+        let m = motion(frames);
+        let j = liveliness(&m, &m).unwrap().wrist_jerk_mean.unwrap();
         assert!((j - 10_125.0).abs() < 1e-6, "{j}");
     }
 
