@@ -3,7 +3,7 @@
 use qpgesture::matching::matcher::{
     pose_order_table, Ablation, AudioMetric, Controls, FirstCode, HeightConstraint, MatchData,
     MatchIndex, MatchParts, Matcher, Modality, ModalityWeights, State, StepChoice, StepInput,
-    NO_SENTENCE, PHASE_DIM, STEP_FRAMES,
+    TieOrder, NO_SENTENCE, PHASE_DIM, STEP_FRAMES,
 };
 
 mod counting_alloc;
@@ -184,11 +184,56 @@ fn line(n: usize) -> Db {
     Db::new(&(0..n).map(|k| [k as f32, 0.0]).collect::<Vec<_>>())
 }
 
+/// No frequency term, and ties by id: the hand-computed ranks below assume it.
 fn no_frequency() -> Controls {
     Controls {
         frequency_weight: 0.0,
+        tie_order: TieOrder::LowestId,
         ..Controls::default()
     }
+}
+
+#[test]
+fn random_ties_favour_no_code_and_repeat_with_the_seed_and_step() {
+    // Eight codes at one pose, all windows equal: audio ties everywhere, pose weight 0 and no
+    // frequency term, so the rank sum is the audio rank, set by the tie order alone.
+    let mut db = Db::new(&[[0.0, 0.0]; 8]);
+    for code in 0..8 {
+        db.segment(code, QUERY, NO_SENTENCE);
+    }
+    db.finish();
+    let controls = |seed, tie_order| Controls {
+        weights: ModalityWeights {
+            pose: 0.0,
+            ..ModalityWeights::default()
+        },
+        frequency_weight: 0.0,
+        seed,
+        tie_order,
+        ..Controls::default()
+    };
+    let at = |step: u64| State { step, ..state(0) };
+    let mut wins = [0usize; 8];
+    for k in 0..1600u64 {
+        let c = controls(k % 4, TieOrder::Random);
+        let choice = step(&db, &QUERY, None, &at(k / 4), &c);
+        assert_eq!(
+            choice,
+            step(&db, &QUERY, None, &at(k / 4), &c),
+            "seed and step repeat"
+        );
+        wins[choice.first.code as usize] += 1;
+        let lowest = step(
+            &db,
+            &QUERY,
+            None,
+            &at(k / 4),
+            &controls(k % 4, TieOrder::LowestId),
+        );
+        assert_eq!(lowest.first.code, 0);
+    }
+    // 200 each expected; ± 4.9 σ.
+    assert!(wins.iter().all(|&n| (130..=270).contains(&n)), "{wins:?}");
 }
 
 #[test]

@@ -21,9 +21,19 @@ pub enum FirstCodeArg {
     MostFrequent,
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TieOrderArg {
+    /// A seeded random order, drawn afresh each step (as the authors' unstable sort scatters
+    /// ties).
+    Random,
+    /// The lower code id first (a stable sort).
+    LowestId,
+}
+
 #[derive(Debug, Clone, clap::Args)]
 pub struct ControlArgs {
-    /// The seed of every random choice (the first step's code, the mismatched baseline).
+    /// The seed of every random choice (the first step's code, the order of ties, the mismatched
+    /// baseline).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Ablation: ignore the audio.
@@ -66,6 +76,9 @@ pub struct ControlArgs {
     /// The previous code of the first step.
     #[arg(long, value_enum, default_value_t = FirstCodeArg::Random)]
     pub first_code: FirstCodeArg,
+    /// How equal audio distances, text distances and rank sums are ordered.
+    #[arg(long, value_enum, default_value_t = TieOrderArg::Random)]
+    pub tie_order: TieOrderArg,
 }
 
 impl ControlArgs {
@@ -86,6 +99,7 @@ impl ControlArgs {
             candidate_rank: u32::try_from(self.candidate_rank)
                 .map_err(|_| Error::invalid("--candidate-rank is too large"))?,
             first_code_most_frequent: self.first_code == FirstCodeArg::MostFrequent,
+            ties_to_lowest_id: self.tie_order == TieOrderArg::LowestId,
             no_audio: self.no_audio,
             no_text: self.no_text,
             no_phase: self.no_phase,

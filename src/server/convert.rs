@@ -69,6 +69,7 @@ pub fn controls(c: Option<pb::Controls>) -> ControlsRequest {
         frequency_weight: c.frequency_weight,
         candidate_rank: c.candidate_rank,
         first_code_most_frequent: c.first_code_most_frequent,
+        ties_to_lowest_id: c.ties_to_lowest_id,
         no_audio: a.no_audio,
         no_text: a.no_text,
         no_phase: a.no_phase,

@@ -4,7 +4,7 @@
 use super::pcm::Encoding;
 use super::session::{FrameFormat, StreamSettings};
 use crate::matching::matcher::{
-    Ablation, AudioMetric, Controls, FirstCode, HeightConstraint, ModalityWeights,
+    Ablation, AudioMetric, Controls, FirstCode, HeightConstraint, ModalityWeights, TieOrder,
     DEFAULT_FREQUENCY_WEIGHT,
 };
 use crate::{Error, Result};
@@ -29,6 +29,8 @@ pub struct ControlsRequest {
     pub frequency_weight: Option<f32>,
     pub candidate_rank: u32,
     pub first_code_most_frequent: bool,
+    /// Ties by code id instead of the seeded random order.
+    pub ties_to_lowest_id: bool,
     pub no_audio: bool,
     pub no_text: bool,
     pub no_phase: bool,
@@ -60,6 +62,11 @@ impl ControlsRequest {
                 FirstCode::MostFrequent
             } else {
                 FirstCode::Random
+            },
+            tie_order: if self.ties_to_lowest_id {
+                TieOrder::LowestId
+            } else {
+                TieOrder::Random
             },
             ablation: Ablation {
                 audio: !self.no_audio,

@@ -51,7 +51,7 @@ impl Matcher {
     }
 
     /// Fills `order` with the allowed codes that have a position for `source`, by weighted rank
-    /// sum, ties to the lower code id; returns how many.
+    /// sum, ties in the step's `sum_ties` order; returns how many.
     fn order_codes(&mut self, source: Source, controls: &Controls) -> usize {
         let w = controls.weights;
         let (pos, rank, weight) = match source {
@@ -71,11 +71,11 @@ impl Matcher {
                 + modality;
             self.order.push(code as u32);
         }
-        let score = &self.score;
+        let (score, ties) = (&self.score, &self.sum_ties);
         self.order.sort_unstable_by(|&a, &b| {
             score[a as usize]
                 .total_cmp(&score[b as usize])
-                .then(a.cmp(&b))
+                .then(ties.key(a as usize).cmp(&ties.key(b as usize)))
         });
         self.order.len()
     }

@@ -88,6 +88,17 @@ pub enum FirstCode {
     MostFrequent,
 }
 
+/// How a step orders codes whose distances (or rank sums) are equal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TieOrder {
+    /// A seeded random order, drawn afresh each step from the seed and the step's index (the
+    /// authors' unstable numpy sort scatters ties; this does so reproducibly).
+    #[default]
+    Random,
+    /// The lower code id first (a stable sort): favours low ids at every tie.
+    LowestId,
+}
+
 /// Everything a caller steers. Code sets and height constraints restrict the codes a step may
 /// emit: all 4 codes of a segment must pass, and ranks are taken among the codes that pass.
 #[derive(Debug, Clone, PartialEq)]
@@ -105,6 +116,8 @@ pub struct Controls {
     pub candidate_rank: usize,
     pub seed: u64,
     pub first_code: FirstCode,
+    /// The order of equal audio distances, text distances and rank sums.
+    pub tie_order: TieOrder,
     pub ablation: Ablation,
 }
 
@@ -119,6 +132,7 @@ impl Default for Controls {
             candidate_rank: 0,
             seed: 0,
             first_code: FirstCode::default(),
+            tie_order: TieOrder::default(),
             ablation: Ablation::default(),
         }
     }

@@ -5,7 +5,7 @@
 use super::pose::pose_order_table;
 use super::{
     Ablation, AudioMetric, Controls, FirstCode, HeightConstraint, MatchData, MatchIndex,
-    MatchParts, Matcher, ModalityWeights, State, StepInput, NO_SENTENCE, PHASE_DIM,
+    MatchParts, Matcher, ModalityWeights, State, StepInput, TieOrder, NO_SENTENCE, PHASE_DIM,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -220,6 +220,11 @@ fn controls(rng: &mut ChaCha8Rng, c: usize, variant: usize) -> Controls {
         } else {
             FirstCode::MostFrequent
         },
+        tie_order: if rng.random_bool(0.7) {
+            TieOrder::Random
+        } else {
+            TieOrder::LowestId
+        },
         ..Controls::default()
     };
     match rng.random_range(0..4) {
@@ -328,6 +333,8 @@ fn the_fast_step_chooses_the_same_at_other_window_widths() {
         (23, 16),
         (24, 17),
         (25, 4),
+        // The authors' window: 11 code starts.
+        (26, 11),
     ] {
         let db = db(seed, 30, w, 1500);
         compared += same_stream(&db, 2000 + seed, seed as usize, 150);

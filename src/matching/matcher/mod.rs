@@ -7,9 +7,13 @@
 //! previous step) into a [`StepChoice`]: the 4 codes to emit, which modality chose them and the
 //! ranks and distances behind the choice. The caller moves on with [`State::advance`].
 //!
-//! Ranks are ordinal, among the codes the [`Controls`] allow; ties always go to the lower code id
-//! (what a stable argsort gives), and between two equally good guided candidates to the first
-//! (the audio candidate, or the better-ranked of two of one modality).
+//! Ranks are ordinal, among the codes the [`Controls`] allow. Equal audio distances, text
+//! distances and rank sums are ordered by [`Controls::tie_order`]: by default a seeded random
+//! order drawn afresh each step (from the seed and the step's index, so a stream and `generate`
+//! choose alike), or the lower code id first (what a stable argsort gives). Pose and frequency
+//! ranks keep ties by id (real distances, and one fixed order per database), and between two
+//! equally good guided candidates the first wins (the audio candidate, or the better-ranked of
+//! two of one modality).
 
 mod audio;
 mod audio_index;
@@ -29,7 +33,9 @@ mod text_index;
 mod text_store;
 
 pub use audio_index::{AudioIndex, MAX_SLIDING_WINDOW};
-pub use controls::{Ablation, AudioMetric, Controls, FirstCode, HeightConstraint, ModalityWeights};
+pub use controls::{
+    Ablation, AudioMetric, Controls, FirstCode, HeightConstraint, ModalityWeights, TieOrder,
+};
 pub use data::{MatchData, MatchParts, NO_SENTENCE};
 pub use index::MatchIndex;
 pub use phase::{phase_distance, velocity_distance};

@@ -28,9 +28,21 @@ pub(crate) fn rng_for(seed: u64, step: u64, purpose: u64) -> ChaCha8Rng {
     rng
 }
 
-/// Streams of [`rng_for`].
+/// Streams of [`rng_for`] and [`rng_for_many`].
 pub(crate) const RNG_FIRST_CODE: u64 = 1;
 pub(crate) const RNG_MISMATCHED: u64 = 2;
+pub(crate) const RNG_TIES_AUDIO: u64 = 3;
+pub(crate) const RNG_TIES_TEXT: u64 = 4;
+pub(crate) const RNG_TIES_SUM: u64 = 5;
+
+/// [`rng_for`] for purposes that draw many numbers a step: each step starts 2³² words into the
+/// stream after the previous one (rather than 16), so the steps' draws never overlap.
+pub(crate) fn rng_for_many(seed: u64, step: u64, purpose: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(purpose);
+    rng.set_word_pos(u128::from(step) << 32);
+    rng
+}
 
 impl State {
     /// The state before the first step: c₋₁ by `controls.first_code` and `controls.seed`; the

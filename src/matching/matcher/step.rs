@@ -2,13 +2,15 @@
 
 use super::audio::{cosine_min, levenshtein_min};
 use super::candidates::Source;
-use super::controls::{AudioMetric, Controls};
+use super::controls::{AudioMetric, Controls, TieOrder};
 use super::data::MatchData;
 use super::phase::{phase_distance, velocity_distance};
 use super::pose::{frequency_order, ranks_from_order};
-use super::rank::{ranks_f32, ranks_u32};
+use super::rank::{ranks_f32, ranks_u32, TieBreak};
 use super::sliding::{sliding_min, SlidingScratch};
-use super::state::{rng_for, RNG_MISMATCHED};
+use super::state::{
+    rng_for, rng_for_many, RNG_MISMATCHED, RNG_TIES_AUDIO, RNG_TIES_SUM, RNG_TIES_TEXT,
+};
 use super::text::text_min;
 use super::{Candidate, Modality, StepChoice, StepInput, STEP_CODES};
 use crate::matching::levenshtein::{QueryMasks, MAX_QUERY_LEN, NO_POSITION};
@@ -41,6 +43,10 @@ pub struct Matcher {
     pub(super) score: Vec<f64>,
     pub(super) order: Vec<u32>,
     pub(super) buckets: Vec<u32>,
+    /// The step's order of equal audio distances, text distances and rank sums.
+    pub(super) audio_ties: TieBreak,
+    pub(super) text_ties: TieBreak,
+    pub(super) sum_ties: TieBreak,
     pub(super) masks: QueryMasks,
     /// Scratch of the sliding audio pass, when the data has an audio index (else empty).
     pub(super) sliding: SlidingScratch,
@@ -67,6 +73,9 @@ impl Matcher {
             score: Vec::new(),
             order: Vec::new(),
             buckets: Vec::new(),
+            audio_ties: TieBreak::default(),
+            text_ties: TieBreak::default(),
+            sum_ties: TieBreak::default(),
             masks: QueryMasks::new(),
             sliding: SlidingScratch::default(),
         };
@@ -93,6 +102,9 @@ impl Matcher {
             + self.score.capacity()
             + self.order.capacity()
             + self.buckets.capacity()
+            + self.audio_ties.capacity()
+            + self.text_ties.capacity()
+            + self.sum_ties.capacity()
             + self.sliding.capacity()
     }
 
@@ -113,6 +125,13 @@ impl Matcher {
             self.score = vec![0.0; c];
             self.order = Vec::with_capacity(c);
             self.freq_source = (0, usize::MAX);
+        }
+        for ties in [
+            &mut self.audio_ties,
+            &mut self.text_ties,
+            &mut self.sum_ties,
+        ] {
+            ties.fit(c);
         }
         if self.segment_ok.len() != data.positions() {
             self.segment_ok = vec![false; data.positions()];
@@ -248,9 +267,11 @@ impl Matcher {
                             &mut self.audio_pos,
                         )?;
                     }
+                    draw_ties(&mut self.audio_ties, controls, state.step, RNG_TIES_AUDIO);
                     ranks_u32(
                         &self.audio_dist_u32,
                         allowed,
+                        &self.audio_ties,
                         &mut self.buckets,
                         &mut self.audio_rank,
                     );
@@ -275,9 +296,11 @@ impl Matcher {
                         &mut self.audio_dist,
                         &mut self.audio_pos,
                     )?;
+                    draw_ties(&mut self.audio_ties, controls, state.step, RNG_TIES_AUDIO);
                     ranks_f32(
                         &self.audio_dist,
                         allowed,
+                        &self.audio_ties,
                         &mut self.order,
                         &mut self.audio_rank,
                     );
@@ -310,15 +333,18 @@ impl Matcher {
             _ => false,
         };
         if text_on {
+            draw_ties(&mut self.text_ties, controls, state.step, RNG_TIES_TEXT);
             ranks_f32(
                 &self.text_dist,
                 allowed,
+                &self.text_ties,
                 &mut self.order,
                 &mut self.text_rank,
             );
         }
 
         // Step 4.
+        draw_ties(&mut self.sum_ties, controls, state.step, RNG_TIES_SUM);
         let k = controls.candidate_rank;
         let (first, second) = match (ablation.audio, text_on) {
             (true, true) => {
@@ -402,6 +428,15 @@ impl Matcher {
             first,
             second,
         })
+    }
+}
+
+/// Sets `ties` to the order [`Controls::tie_order`] asks for at step `step`: the same seed, step
+/// and purpose give the same order, however the steps were reached.
+fn draw_ties(ties: &mut TieBreak, controls: &Controls, step: u64, purpose: u64) {
+    match controls.tie_order {
+        TieOrder::Random => ties.shuffle(&mut rng_for_many(controls.seed, step, purpose)),
+        TieOrder::LowestId => ties.lowest_id(),
     }
 }
 

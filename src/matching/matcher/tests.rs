@@ -1,6 +1,8 @@
 use super::pose::{frequency_order, pose_order_table, ranks_from_order};
-use super::rank::{ranks_f32, ranks_u32};
+use super::rank::{ranks_f32, ranks_u32, TieBreak};
 use super::{phase_distance, velocity_distance, N_PHASE, N_STRIDE, PHASE_DIM};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 
 #[test]
 fn pose_order_moves_the_previous_code_last_and_breaks_ties_by_id() {
@@ -33,10 +35,11 @@ fn integer_ranks_put_unseen_codes_last_and_ties_by_id() {
     let dist = [u32::MAX, 2, 0, 2, u32::MAX, 1];
     let mut buckets = [0; 6];
     let mut ranks = [0; 6];
-    ranks_u32(&dist, &[true; 6], &mut buckets, &mut ranks);
+    let ties = by_id(6);
+    ranks_u32(&dist, &[true; 6], &ties, &mut buckets, &mut ranks);
     assert_eq!(ranks, [4, 2, 0, 3, 5, 1]);
     let allowed = [true, true, false, true, true, true];
-    ranks_u32(&dist, &allowed, &mut buckets, &mut ranks);
+    ranks_u32(&dist, &allowed, &ties, &mut buckets, &mut ranks);
     assert_eq!(ranks, [3, 1, u32::MAX, 2, 4, 0]);
 }
 
@@ -53,10 +56,50 @@ fn real_ranks_match_integer_ranks() {
             }
         })
         .collect();
-    let (mut a, mut b) = ([0; 6], [0; 6]);
-    ranks_u32(&dist, &[true; 6], &mut [0; 6], &mut a);
-    ranks_f32(&real, &[true; 6], &mut Vec::new(), &mut b);
-    assert_eq!(a, b);
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for shuffled in [false, true] {
+        let mut ties = by_id(6);
+        if shuffled {
+            ties.shuffle(&mut rng);
+        }
+        let (mut a, mut b) = ([0; 6], [0; 6]);
+        ranks_u32(&dist, &[true; 6], &ties, &mut [0; 6], &mut a);
+        ranks_f32(&real, &[true; 6], &ties, &mut Vec::new(), &mut b);
+        assert_eq!(a, b);
+    }
+}
+
+fn by_id(codes: usize) -> TieBreak {
+    let mut ties = TieBreak::default();
+    ties.fit(codes);
+    ties
+}
+
+#[test]
+fn random_ties_reorder_only_equal_distances_and_favour_no_id() {
+    // Codes 0..4 tie at 1, code 4 is best, code 5 worst, code 6 unseen.
+    let dist = [1, 1, 1, 1, 0, 2, u32::MAX];
+    let mut ties = by_id(7);
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let mut first = [0usize; 4];
+    let (mut buckets, mut ranks) = ([0; 4], [0; 7]);
+    for _ in 0..4000 {
+        ties.shuffle(&mut rng);
+        ranks_u32(&dist, &[true; 7], &ties, &mut buckets, &mut ranks);
+        assert_eq!((ranks[4], ranks[5], ranks[6]), (0, 5, 6));
+        let mut tied: Vec<u32> = ranks[..4].to_vec();
+        tied.sort_unstable();
+        assert_eq!(tied, [1, 2, 3, 4]);
+        first[ranks[..4].iter().position(|&r| r == 1).unwrap()] += 1;
+    }
+    // Each of the four tied codes ranks first about a quarter of the time (1000 ± 4.4 σ).
+    for n in first {
+        assert!((880..=1120).contains(&n), "{first:?}");
+    }
+    // Back to ties by id.
+    ties.lowest_id();
+    ranks_u32(&dist, &[true; 7], &ties, &mut buckets, &mut ranks);
+    assert_eq!(ranks, [1, 2, 3, 4, 0, 5, 6]);
 }
 
 fn frame(x: f32, y: f32) -> [f32; PHASE_DIM] {

@@ -93,6 +93,7 @@ pub struct ControlsJson {
     pub frequency_weight: Option<f32>,
     pub candidate_rank: u32,
     pub first_code_most_frequent: bool,
+    pub ties_to_lowest_id: bool,
     pub ablation: Option<AblationJson>,
 }
 
@@ -116,6 +117,7 @@ impl From<ControlsJson> for pb::Controls {
             frequency_weight: c.frequency_weight,
             candidate_rank: c.candidate_rank,
             first_code_most_frequent: c.first_code_most_frequent,
+            ties_to_lowest_id: c.ties_to_lowest_id,
             ablation: c.ablation.map(|a| pb::Ablation {
                 no_audio: a.no_audio,
                 no_text: a.no_text,
