@@ -2,8 +2,8 @@
 
 use crate::audio_features::AudioFeatureSettings;
 use crate::database::{
-    self, BuildOptions, BuildSummary, Database, Settings, DEFAULT_SAMPLES_PER_CODE,
-    DEFAULT_WINDOW_SAMPLES,
+    self, BuildOptions, BuildSummary, Database, Settings, WindowAnchor, DEFAULT_SAMPLES_PER_CODE,
+    DEFAULT_TEXT_RADIUS_CODES, DEFAULT_WINDOW_SAMPLES, MAX_TEXT_RADIUS_CODES,
 };
 use crate::models::{default_dir, ModelSet, SessionConfig};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -38,9 +38,41 @@ pub struct BuildDbArgs {
     /// Audio tokens per code in the window: 1 samples every code, 2 every half code.
     #[arg(long, default_value_t = DEFAULT_SAMPLES_PER_CODE as u8, value_parser = clap::value_parser!(u8).range(1..=8))]
     pub audio_samples_per_code: u8,
+    /// What the audio window is centred on. `--audio-window 11 --audio-samples-per-code 1
+    /// --audio-window-anchor first-frame` is the authors' window: the code starts from 5 codes
+    /// before the code to 5 after.
+    #[arg(long, value_enum, default_value_t = AnchorArg::CodeCentre)]
+    pub audio_window_anchor: AnchorArg,
+    /// Seconds either side of a code's centre whose words make its text context (the paper's
+    /// 0.5; 0 to 4.27).
+    #[arg(long, default_value_t = DEFAULT_TEXT_RADIUS_CODES * 8.0 / 60.0, value_parser = text_seconds)]
+    pub text_context_seconds: f64,
     /// Threads inside each model session.
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum AnchorArg {
+    /// The code centre (this project's layouts).
+    CodeCentre,
+    /// The code's first frame (the authors' code).
+    FirstFrame,
+}
+
+fn text_seconds(text: &str) -> Result<f64, String> {
+    let seconds: f64 = text
+        .parse()
+        .map_err(|_| format!("{text:?} is not a number of seconds"))?;
+    let codes = Settings::text_radius_codes_of(seconds);
+    if codes.is_finite() && (0.0..=MAX_TEXT_RADIUS_CODES).contains(&codes) {
+        Ok(seconds)
+    } else {
+        Err(format!(
+            "{seconds} s: a text context reaches 0 to {:.2} s either side",
+            MAX_TEXT_RADIUS_CODES * 8.0 / 60.0
+        ))
+    }
 }
 
 #[derive(Debug, clap::Args)]
@@ -70,6 +102,11 @@ pub fn run_build(args: BuildDbArgs) -> crate::Result<ExitCode> {
             mirror: args.mirror,
             audio_window_samples: usize::from(args.audio_window),
             audio_samples_per_code: usize::from(args.audio_samples_per_code),
+            audio_window_anchor: match args.audio_window_anchor {
+                AnchorArg::CodeCentre => WindowAnchor::CodeCentre,
+                AnchorArg::FirstFrame => WindowAnchor::FirstFrame,
+            },
+            text_radius_codes: Settings::text_radius_codes_of(args.text_context_seconds),
             audio_features: args.audio_features.then(AudioFeatureSettings::default),
             ..Settings::default()
         },

@@ -1,5 +1,6 @@
 //! The JSON header of a database file: what the sections mean and where they lie.
 
+use super::build::sampling::CODE_SECONDS;
 use super::format::SectionEntry;
 use crate::audio_features::AudioFeatureSettings;
 use crate::matching::levenshtein::MAX_QUERY_LEN;
@@ -12,15 +13,22 @@ pub const FORMAT_NAME: &str = "qpgesture-db";
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Settings {
     /// Audio window: `audio_window_samples` tokens, `1 / audio_samples_per_code` codes apart,
-    /// centred on the position's code centre (see [`Self::audio_window_offsets`]). Databases
-    /// written before these settings existed sampled the 9 code centres from 4 codes before to
-    /// 4 after (their headers said so with fields now ignored).
+    /// centred on the position's code centre or its first frame (`audio_window_anchor`; see
+    /// [`Self::audio_window_offsets`]). Databases written before these settings existed sampled
+    /// the 9 code centres from 4 codes before to 4 after (their headers said so with fields now
+    /// ignored).
     #[serde(default = "nine")]
     pub audio_window_samples: usize,
     #[serde(default = "one")]
     pub audio_samples_per_code: usize,
-    /// Text context: the words whose centre lies within this many codes of the code centre.
-    pub text_radius_codes: usize,
+    /// What the audio window is centred on; databases written before the setting existed (and
+    /// headers that leave it out) centre it on the code centre.
+    #[serde(default, skip_serializing_if = "WindowAnchor::is_code_centre")]
+    pub audio_window_anchor: WindowAnchor,
+    /// Text context: the words whose centre lies within this many codes of the code centre
+    /// ([`DEFAULT_TEXT_RADIUS_CODES`]: the paper's 0.5 s). Databases written before it could be
+    /// fractional hold a whole number (3), read as it was meant.
+    pub text_radius_codes: f64,
     /// Copies of a code decoded for its signature.
     pub signature_run: usize,
     /// Word gaps longer than this (seconds) split clips.
@@ -38,7 +46,8 @@ impl Default for Settings {
         Settings {
             audio_window_samples: DEFAULT_WINDOW_SAMPLES,
             audio_samples_per_code: DEFAULT_SAMPLES_PER_CODE,
-            text_radius_codes: 3,
+            audio_window_anchor: WindowAnchor::CodeCentre,
+            text_radius_codes: DEFAULT_TEXT_RADIUS_CODES,
             signature_run: 30,
             clip_gap: crate::corpus::export::CLIP_GAP,
             mirror: false,
@@ -51,6 +60,12 @@ impl Settings {
     /// Refuses an audio window the matcher cannot compare (empty, or longer than the
     /// Levenshtein fast path's query) or with no samples a code.
     pub fn check(&self) -> crate::Result<()> {
+        let r = self.text_radius_codes;
+        if !(r.is_finite() && (0.0..=MAX_TEXT_RADIUS_CODES).contains(&r)) {
+            return Err(crate::Error::invalid(format!(
+                "a text context radius must be 0 to {MAX_TEXT_RADIUS_CODES} codes (got {r})"
+            )));
+        }
         let n = self.audio_window_samples;
         if n == 0 || n > MAX_QUERY_LEN || self.audio_samples_per_code == 0 {
             return Err(crate::Error::invalid(format!(
@@ -67,13 +82,62 @@ impl Settings {
     }
 
     /// The audio window's sample offsets from the code centre, in codes, ascending:
-    /// `(j − (n − 1) / 2) / s` for `j` in `0..n` (n samples, s a code). 9 and 1: the code
-    /// centres from −4 to +4; 16 and 2: −3.75 to +3.75 in half codes.
+    /// `(j − (n − 1) / 2) / s + a` for `j` in `0..n` (n samples, s a code; a = 0 centred on the
+    /// code centre, −½ on its first frame). 9 and 1: the code centres from −4 to +4; 16 and 2:
+    /// −3.75 to +3.75 in half codes; 11 and 1 on the first frame (the authors' code): the code
+    /// starts from −5 to +5, −5.5 to +4.5 from the centre.
     pub fn audio_window_offsets(&self) -> impl Iterator<Item = f64> {
         let n = self.audio_window_samples;
         let per_code = self.audio_samples_per_code.max(1) as f64;
         let middle = (n as f64 - 1.0) / 2.0;
-        (0..n).map(move |j| (j as f64 - middle) / per_code)
+        let anchor = self.audio_window_anchor.offset_codes();
+        (0..n).map(move |j| (j as f64 - middle) / per_code + anchor)
+    }
+
+    /// Seconds around a code centre whose words make its text context.
+    pub fn text_radius_seconds(&self) -> f64 {
+        self.text_radius_codes * CODE_SECONDS
+    }
+}
+
+/// What a position's audio window is centred on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WindowAnchor {
+    /// The code centre, `(f + 4) / 60` s for a code from frame f (this project's layouts).
+    #[default]
+    CodeCentre,
+    /// The code's first frame, `f / 60` s (the authors' code centres its window there).
+    FirstFrame,
+}
+
+impl WindowAnchor {
+    /// Codes from the code centre to the anchor.
+    pub fn offset_codes(self) -> f64 {
+        match self {
+            WindowAnchor::CodeCentre => 0.0,
+            WindowAnchor::FirstFrame => -0.5,
+        }
+    }
+
+    fn is_code_centre(&self) -> bool {
+        *self == WindowAnchor::CodeCentre
+    }
+}
+
+/// A new database's text context: the words whose centre lies within 3.75 codes (0.5 s, the
+/// paper's "the text before and after 0.5 seconds") of the code centre. The authors' code takes
+/// the words whose centre falls in the 3 codes either side of the code and the code itself (up
+/// to 3.5 codes, 0.47 s, from its centre); this project's first databases took 3 (0.40 s).
+pub const DEFAULT_TEXT_RADIUS_CODES: f64 = 3.75;
+/// The widest text context a database may ask for (about 4.3 s either side).
+pub const MAX_TEXT_RADIUS_CODES: f64 = 32.0;
+
+impl Settings {
+    /// The text radius in codes for `seconds` either side of the code centre.
+    pub fn text_radius_codes_of(seconds: f64) -> f64 {
+        // 60 / 8 codes a second, multiplied in that order so that 0.5 s is exactly 3.75.
+        seconds * 60.0 / 8.0
     }
 }
 

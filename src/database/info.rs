@@ -1,5 +1,6 @@
 //! `qpgesture db info`: what a database holds, in words.
 
+use super::header::WindowAnchor;
 use super::load::Database;
 use std::fmt::{self, Write as _};
 
@@ -64,10 +65,15 @@ fn write_info(o: &mut String, db: &Database) -> fmt::Result {
     let s = &h.settings;
     writeln!(
         o,
-        "settings  audio window {} tokens, {} per code, centred on the code; text ±{} codes; signature run {}; clip gap {} s; mirror {}",
+        "settings  audio window {} tokens, {} per code, centred on the code{}; text ±{} codes ({:.2} s); signature run {}; clip gap {} s; mirror {}",
         c.window,
         s.audio_samples_per_code,
+        match s.audio_window_anchor {
+            WindowAnchor::CodeCentre => " centre",
+            WindowAnchor::FirstFrame => "'s first frame",
+        },
         s.text_radius_codes,
+        s.text_radius_seconds(),
         s.signature_run,
         s.clip_gap,
         s.mirror

@@ -19,8 +19,9 @@ pub mod write;
 pub use build::{build, BuildOptions, BuildSummary};
 pub use default::default_path;
 pub use header::{
-    ClipEntry, Counts, Header, ModelHash, Settings, TakeEntry, DEFAULT_SAMPLES_PER_CODE,
-    DEFAULT_WINDOW_SAMPLES,
+    ClipEntry, Counts, Header, ModelHash, Settings, TakeEntry, WindowAnchor,
+    DEFAULT_SAMPLES_PER_CODE, DEFAULT_TEXT_RADIUS_CODES, DEFAULT_WINDOW_SAMPLES,
+    MAX_TEXT_RADIUS_CODES,
 };
 pub use load::Database;
 pub use write::{write, Contents};

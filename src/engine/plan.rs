@@ -5,7 +5,7 @@
 //! [`sampling`]): the audio window is the tokens nearest the window times
 //! ([`Settings::audio_window_offsets`](crate::database::Settings::audio_window_offsets)) around
 //! the code centre `(32k + 4) / 60` s, and the text context is the words whose centre lies within
-//! `text_radius_codes` codes of it.
+//! `text_radius_codes` codes of it (the paper's 0.5 s in a new database).
 //!
 //! The planner is fed tokens (already folded into symbols) and words in pieces of any size. A
 //! step is ready once the last token of its window has arrived and words are known up to the end
@@ -44,7 +44,7 @@ impl PlanConfig {
 
     /// Seconds around a code centre whose words make its context.
     pub fn text_radius(&self) -> f64 {
-        self.settings.text_radius_codes as f64 * CODE_SECONDS
+        self.settings.text_radius_seconds()
     }
 
     /// How far past its centre a step's window reaches: the algorithmic look-ahead of matching,

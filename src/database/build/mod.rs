@@ -189,7 +189,7 @@ fn add_variant(
 ) -> Result<Vec<ClipEntry>> {
     let n = v.features.len();
     let audio = models.audio.params();
-    let radius = settings.text_radius_codes as f64 * sampling::CODE_SECONDS;
+    let radius = settings.text_radius_seconds();
     let mut entries = Vec::new();
     for (a, end) in clip_ranges(&take.words, n, 60.0) {
         let len = (end - a) / CODE_FRAMES * CODE_FRAMES;

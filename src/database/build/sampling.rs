@@ -118,6 +118,21 @@ mod tests {
     }
 
     #[test]
+    fn the_authors_window_is_eleven_code_starts_from_five_before_to_five_after() {
+        // Code from frame 60: first frame at 1.0 s, centre at 64 / 60 s.
+        let s = Settings {
+            audio_window_anchor: crate::database::WindowAnchor::FirstFrame,
+            ..settings(11, 1)
+        };
+        let t = window_times(code_centre(60), &s);
+        assert_eq!(t.len(), 11);
+        for (j, t) in t.iter().enumerate() {
+            let start = 1.0 + (j as f64 - 5.0) * CODE_SECONDS;
+            assert!((t - start).abs() < 1e-12, "{j}: {t} against {start}");
+        }
+    }
+
+    #[test]
     fn a_header_without_the_setting_samples_the_code_centres() {
         let mut v = serde_json::to_value(Settings::default()).expect("settings");
         let o = v.as_object_mut().expect("object");
@@ -133,6 +148,31 @@ mod tests {
         let s: Settings = serde_json::from_value(v).expect("old settings");
         let t = window_times(1.0, &s);
         assert_eq!(t, window_times(1.0, &settings(9, 1)));
+    }
+
+    #[test]
+    fn an_old_whole_text_radius_reads_as_it_was_meant_and_the_default_is_half_a_second() {
+        let mut v = serde_json::to_value(Settings::default()).expect("settings");
+        let o = v.as_object_mut().expect("object");
+        assert!(
+            !o.contains_key("audio_window_anchor"),
+            "the default is left out"
+        );
+        o.insert("text_radius_codes".into(), 3.into());
+        let s: Settings = serde_json::from_value(v).expect("old settings");
+        assert_eq!(s.text_radius_codes, 3.0);
+        assert_eq!(s.text_radius_seconds(), 3.0 * CODE_SECONDS);
+        assert_eq!(
+            s.audio_window_anchor,
+            crate::database::WindowAnchor::CodeCentre
+        );
+        assert!((Settings::default().text_radius_seconds() - 0.5).abs() < 1e-12);
+        assert_eq!(Settings::text_radius_codes_of(0.5), 3.75);
+        let bad = Settings {
+            text_radius_codes: -1.0,
+            ..Settings::default()
+        };
+        assert!(bad.check().is_err());
     }
 
     #[test]

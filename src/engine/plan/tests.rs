@@ -127,9 +127,9 @@ fn a_step_waits_for_its_audio_and_then_for_its_words() {
     assert!(!p.audio_ready());
     p.push_symbols(&[1; 10]).expect("tokens");
     assert!(p.audio_ready());
-    // Its context reaches 4/60 + 0.4 s; words are not known that far.
+    // Its context reaches 4/60 + 0.5 s (the paper's radius); words are not known that far.
     let need = p.words_needed_until().expect("waits for words");
-    assert!((need - (4.0 / 60.0 + 0.4)).abs() < 1e-12);
+    assert!((need - (4.0 / 60.0 + 0.5)).abs() < 1e-12);
     assert!(p.next_ready().expect("plan").is_none());
     p.push_word(word("hello", 0.1, 0.3)).expect("word");
     p.words_complete_until(need + 0.01);
