@@ -210,6 +210,62 @@ fn joins_between_steps_are_as_smooth_as_the_steps_inside() {
     );
 }
 
+/// Per frame, the largest distance any of the 15 joints moved since the previous frame (the
+/// skeleton's units, centimetres here), in the root's frame.
+fn frame_steps(motion: &Motion) -> Vec<f64> {
+    let p = qpgesture::eval::positions(motion, motion.fps).expect("positions");
+    p.positions
+        .windows(2)
+        .map(|w| {
+            w[0].iter()
+                .zip(&w[1])
+                .map(|(a, b)| {
+                    let d: f64 = (0..3).map(|i| (a[i] - b[i]).powi(2)).sum();
+                    d.sqrt()
+                })
+                .fold(0.0, f64::max)
+        })
+        .collect()
+}
+
+/// The first frame continues into the motion: its step to frame 1 is no larger than the
+/// motion's own 99th-percentile frame step, for several seeds (each starts from another code).
+/// Decoded without codes before the first one, frame 0 was the decoder's edge and popped (seed
+/// 0: 3.67 cm, then 1.47 and 0.22, against a 99th percentile of 3.61); decoded after copies of
+/// the first code it moves 0.62, then 0.57 and 0.53 (seeds 1–3: 1.1–1.7 cm against 2.7–2.9).
+#[test]
+fn the_first_frame_does_not_pop() {
+    let Some(d) = defaults() else { return };
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (speech, _) = synthetic_speech(tmp.path(), 6, 20.0);
+    for seed in 0..4 {
+        let config = OfflineConfig {
+            controls: Controls {
+                seed,
+                ..Controls::default()
+            },
+            ..OfflineConfig::default()
+        };
+        let g = run(&d, &speech, &config);
+        let motion = engine::motion_of(&d.db, &g.frames).expect("motion");
+        let steps = frame_steps(&motion);
+        let mut sorted = steps.clone();
+        sorted.sort_by(f64::total_cmp);
+        let p99 = sorted[(0.99 * (sorted.len() - 1) as f64).round() as usize];
+        assert!(
+            p99 > 0.1,
+            "seed {seed}: the joints barely move ({p99:.3} a frame)"
+        );
+        assert!(
+            steps[0] <= p99,
+            "seed {seed}: frame 0 to 1 moves {:.2}, the motion's 99th percentile is {p99:.2} (next steps {:.2}, {:.2})",
+            steps[0],
+            steps[1],
+            steps[2]
+        );
+    }
+}
+
 fn qpgesture() -> Command {
     Command::new(env!("CARGO_BIN_EXE_qpgesture"))
 }

@@ -11,6 +11,8 @@
 //! own codes by the earlier 256-code VQ-VAE; 6.5 in `tests/reconstruct.rs`), so a chunk's first
 //! [`JOIN_CROSSFADE_FRAMES`] frames (at most the look-ahead's frames; none without look-ahead)
 //! are cross-faded from the previous decode's look-ahead frames, which cover the same codes.
+//! The chunks within `context_codes` of the start are decoded after copies of the first code
+//! (the pose held before the motion starts), so that frame 0 is not the decoder's edge.
 //! A chunk is decoded as soon as its look-ahead has arrived (or the codes have ended), and its
 //! input depends only on the code sequence, so offline generation and a stream give the same
 //! frames.
@@ -91,10 +93,19 @@ impl FrameDecoder {
             }
             let right = right.min(self.total_codes());
             let left = start.saturating_sub(self.context).max(self.offset);
-            let input = &self.codes[left - self.offset..right - self.offset];
-            let frames = self.decoder.decode(input)?;
+            // Chunks near the start lack codes before them: they are decoded after copies of
+            // the first code, as if the speaker had held its pose (see `lead_codes`).
+            let lead = lead_codes(start, self.context);
+            let own = &self.codes[left - self.offset..right - self.offset];
+            let input: Vec<u32> = match own.first() {
+                Some(&first) if lead > 0 => std::iter::repeat_n(first, lead)
+                    .chain(own.iter().copied())
+                    .collect(),
+                _ => own.to_vec(),
+            };
+            let frames = self.decoder.decode(&input)?;
             let per_code = self.decoder.params().downsample;
-            let from = (start - left) * per_code;
+            let from = (lead + start - left) * per_code;
             let to = from + (end - start) * per_code;
             let at = out.len();
             out.extend_from_slice(&frames[from..to]);
@@ -116,6 +127,14 @@ impl FrameDecoder {
             self.offset = needed;
         }
     }
+}
+
+/// Copies of the first code decoded before the chunk starting at code `start`, so that every
+/// chunk has `context` codes before it. Without them the first frames would be the decoder's
+/// edge, not the motion: frame 0 jumped several times the motion's largest frame steps to
+/// frame 1. With them the motion starts from the first code's own pose, held.
+fn lead_codes(start: usize, context: usize) -> usize {
+    context.saturating_sub(start)
 }
 
 /// Fades a chunk in from `ahead`, the previous decode's version of its first frames: frame `i`
