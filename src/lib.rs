@@ -14,6 +14,7 @@ pub mod loadtest;
 pub mod matching;
 pub mod models;
 pub mod motion;
+pub mod retarget;
 pub mod server;
 pub mod stream;
 
