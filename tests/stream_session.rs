@@ -67,6 +67,7 @@ fn settings(rate: u32, encoding: Encoding, channels: usize, frames: FrameFormat)
         max_stream_seconds: 3600.0,
         max_word_lead_seconds: 3600.0,
         expect_words: true,
+        target: None,
     }
 }
 

@@ -6,7 +6,8 @@ use crate::database::{default, Database};
 use crate::engine::{self, OfflineConfig, Speech, StepJson};
 use crate::matching::matcher::Modality;
 use crate::models::{default_dir, ModelSet, SessionConfig};
-use crate::motion::bvh;
+use crate::motion::{bvh, JointMap};
+use crate::retarget::{OutputKind, Rigs, TargetMotion};
 use crate::{Error, Result};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -30,9 +31,18 @@ pub struct GenerateArgs {
     /// The models the database was built with [default: models/default, or QPGESTURE_MODELS].
     #[arg(long)]
     pub models: Option<PathBuf>,
-    /// The BVH file to write: the database's skeleton at 60 fps, as long as the audio.
+    /// The file to write, at 60 fps, as long as the audio: `.bvh`, `.glb` (a binary glTF with
+    /// the skeleton and its animation) or `.npz` (SMPL-X poses, AMASS-style; with
+    /// `--target smplx`), on the target's skeleton.
     #[arg(long)]
     pub out: PathBuf,
+    /// The rig to retarget to: database (its own skeleton), vrm, mixamo, ue5, smplx, or a
+    /// `--rig` name.
+    #[arg(long, env = "QPGESTURE_TARGET", default_value = crate::retarget::DATABASE_TARGET)]
+    pub target: String,
+    /// A custom rig, `NAME=FILE` (as `serve --rig`); repeatable (environment: comma-separated).
+    #[arg(long = "rig", env = "QPGESTURE_RIGS", value_delimiter = ',')]
+    pub rigs: Vec<String>,
     /// Also write per step the codes, the winning modality and the ranks and distances.
     #[arg(long)]
     pub codes: Option<PathBuf>,
@@ -85,6 +95,10 @@ pub fn run(args: GenerateArgs) -> Result<ExitCode> {
     if args.batch_invariant_text {
         models.text = models.text.batch_invariant();
     }
+    let kind = OutputKind::of(&args.out)?;
+    let mut rigs = Rigs::builtin()?;
+    rigs.register_all(&args.rigs)?;
+    let rig = rigs.get(&args.target)?;
     let (samples, info) = read_wav(&args.audio)?;
     let words = match &args.words {
         Some(path) => read_words(path)?,
@@ -103,7 +117,15 @@ pub fn run(args: GenerateArgs) -> Result<ExitCode> {
     let loaded = started.elapsed().as_secs_f64();
     let generation = engine::generate(&db, &models, &speech, &offline)?;
     let motion = engine::motion_of(&db, &generation.frames)?;
-    write_with_dirs(&args.out, |p| bvh::write(&motion, p))?;
+    match (&rig, kind) {
+        // The database's own skeleton as a BVH: exactly as without targets.
+        (None, OutputKind::Bvh) => write_with_dirs(&args.out, |p| bvh::write(&motion, p))?,
+        _ => {
+            let map = JointMap::resolve(&motion.skeleton);
+            let take = TargetMotion::new(&motion, &map, rig.clone())?;
+            write_with_dirs(&args.out, |p| take.write(p).map(|_| ()))?;
+        }
+    }
 
     let mut winners: BTreeMap<&'static str, usize> = BTreeMap::new();
     for s in &generation.steps {
@@ -129,8 +151,9 @@ pub fn run(args: GenerateArgs) -> Result<ExitCode> {
     }
     let summary: Vec<String> = winners.iter().map(|(k, v)| format!("{k} {v}")).collect();
     println!(
-        "wrote {}: {} frames ({:.2} s at {} fps), {} steps (won by: {}); loaded in {:.1} s, generated in {:.1} s",
+        "wrote {}{}: {} frames ({:.2} s at {} fps), {} steps (won by: {}); loaded in {:.1} s, generated in {:.1} s",
         args.out.display(),
+        rig.as_ref().map_or_else(String::new, |r| format!(" (on {})", r.name)),
         motion.frames.len(),
         motion.frames.len() as f64 / motion.fps,
         motion.fps,

@@ -31,6 +31,11 @@ pub struct ServeArgs {
     /// embedded default database is served as `default`.
     #[arg(long = "db", env = "QPGESTURE_DATABASES", value_delimiter = ',')]
     pub databases: Vec<String>,
+    /// A custom rig streams may retarget to, `NAME=FILE` (a .vrm, a .glb/.gltf or .bvh
+    /// skeleton with recognisable bone names, or a .json bone map); repeatable (environment:
+    /// comma-separated). The built-in targets vrm, mixamo, ue5 and smplx are always there.
+    #[arg(long = "rig", env = "QPGESTURE_RIGS", value_delimiter = ',')]
+    pub rigs: Vec<String>,
     /// The database of streams that name none [default: the first --db].
     #[arg(long, env = "QPGESTURE_DEFAULT_DB")]
     pub default_db: Option<String>,
@@ -94,6 +99,8 @@ struct FileConfig {
     http_addr: Option<SocketAddr>,
     /// `{ NAME = "FILE", ... }` or `{ NAME = "FILE@MODELS_DIR", ... }`
     databases: Option<std::collections::BTreeMap<String, String>>,
+    /// `{ NAME = "FILE", ... }`
+    rigs: Option<std::collections::BTreeMap<String, PathBuf>>,
     default_db: Option<String>,
     models: Option<PathBuf>,
     compute_threads: Option<usize>,
@@ -132,6 +139,15 @@ fn database_entry(name: &str, value: &str) -> Result<DatabaseEntry> {
     })
 }
 
+/// `NAME=FILE` of `--rig`.
+fn rig_entry(entry: &str) -> Result<(String, PathBuf)> {
+    let (name, file) = entry
+        .split_once('=')
+        .filter(|(n, f)| !n.trim().is_empty() && !f.trim().is_empty())
+        .ok_or_else(|| Error::invalid(format!("--rig {entry:?}: expected NAME=FILE")))?;
+    Ok((name.trim().to_string(), PathBuf::from(file.trim())))
+}
+
 fn seconds(name: &str, s: f64) -> Result<Duration> {
     Duration::try_from_secs_f64(s).map_err(|_| {
         Error::invalid(format!(
@@ -142,7 +158,11 @@ fn seconds(name: &str, s: f64) -> Result<Duration> {
 
 impl ServeArgs {
     /// Fills what neither a flag nor the environment set from the TOML file.
-    fn merge_file(&mut self, matches: Option<&ArgMatches>) -> Result<Vec<DatabaseEntry>> {
+    /// Also gives the custom rigs: from the flags or the environment, else from the file.
+    fn merge_file(
+        &mut self,
+        matches: Option<&ArgMatches>,
+    ) -> Result<(Vec<DatabaseEntry>, Vec<(String, PathBuf)>)> {
         let file = match &self.config {
             None => FileConfig::default(),
             Some(path) => {
@@ -221,11 +241,16 @@ impl ServeArgs {
                 models: None,
             });
         }
-        Ok(databases)
+        let rigs = if self.rigs.is_empty() {
+            file.rigs.clone().unwrap_or_default().into_iter().collect()
+        } else {
+            self.rigs.iter().map(|e| rig_entry(e)).collect::<Result<_>>()?
+        };
+        Ok((databases, rigs))
     }
 
     pub fn into_config(mut self, matches: Option<&ArgMatches>) -> Result<ServerConfig> {
-        let databases = self.merge_file(matches)?;
+        let (databases, rigs) = self.merge_file(matches)?;
         let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
         let limits = Limits {
             max_streams: self.max_streams,
@@ -250,6 +275,7 @@ impl ServeArgs {
             compute_queue: self.compute_queue.max(1),
             intra_threads: self.intra_threads.max(1),
             text_batch: self.text_batch,
+            rigs,
             limits,
         })
     }

@@ -10,6 +10,22 @@ use crate::{Error, Result};
 use std::path::Path;
 use std::sync::Arc;
 
+/// A rig's rest pose as a one-frame BVH (its hierarchy depth-first, the hips with position
+/// channels).
+pub fn rest_bvh(rig: &Rig) -> String {
+    let skeleton = &rig.skeleton;
+    let order = skeleton.depth_first();
+    let motion = Motion {
+        skeleton: skeleton.bvh_skeleton(Some(rig.bones.hips)),
+        fps: crate::motion::features::FEATURE_FPS,
+        frames: vec![Pose {
+            translations: order.iter().map(|&i| skeleton.joints[i].offset).collect(),
+            rotations: order.iter().map(|&i| skeleton.joints[i].rest).collect(),
+        }],
+    };
+    bvh::to_string(&motion)
+}
+
 /// What a file's extension asks for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum OutputKind {

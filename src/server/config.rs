@@ -74,5 +74,7 @@ pub struct ServerConfig {
     /// The most sentences one run of the text encoder batches across streams; 0 turns the
     /// batching off (each step embeds its sentence on the compute pool).
     pub text_batch: usize,
+    /// Custom rigs to retarget to, by name, beside the built-in ones.
+    pub rigs: Vec<(String, PathBuf)>,
     pub limits: Limits,
 }

@@ -6,8 +6,8 @@ use crate::corpus::Word;
 use crate::engine::StepRecord;
 use crate::matching::matcher::{Candidate, StepChoice};
 use crate::stream::{
-    ControlsRequest, Encoding, FrameFormat, HeightRequest, SessionEnd, StepOutput, StreamHeader,
-    StreamRequest,
+    ControlsRequest, Encoding, FrameFormat, HeightRequest, JointInfo, SessionEnd, StepOutput,
+    StreamHeader, StreamRequest,
 };
 use crate::{Error, Result};
 
@@ -90,6 +90,7 @@ pub fn stream_request(c: pb::StreamConfig) -> Result<StreamRequest> {
         word_wait_ms: latency.word_wait_ms,
         lookahead_codes: latency.lookahead_codes,
         without_words: c.without_words,
+        target: c.target,
     })
 }
 
@@ -113,19 +114,22 @@ pub fn header(h: &StreamHeader) -> pb::StreamHeader {
         fps: h.fps,
         code_frames: h.code_frames as u32,
         step_codes: h.step_codes as u32,
-        joints: h
-            .joints
-            .iter()
-            .map(|j| pb::Joint {
-                name: j.name.clone(),
-                parent: j.parent.map_or(-1, |p| p as i32),
-                offset: j.offset.to_vec(),
-            })
-            .collect(),
+        target: h.target.clone(),
+        joints: h.joints.iter().map(joint).collect(),
         skeleton_bvh: h.skeleton_bvh.clone(),
         match_lookahead_seconds: h.match_lookahead_seconds,
         frame_lookahead_seconds: h.frame_lookahead_seconds,
         word_wait_seconds: h.word_wait_seconds,
+    }
+}
+
+/// A joint; the rest rotation is left out (empty) for the database skeleton.
+pub fn joint(j: &JointInfo) -> pb::Joint {
+    pb::Joint {
+        name: j.name.clone(),
+        parent: j.parent.map_or(-1, |p| p as i32),
+        offset: j.offset.to_vec(),
+        rest_rotation: j.rest_rotation.map_or_else(Vec::new, |r| r.to_vec()),
     }
 }
 

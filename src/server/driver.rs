@@ -95,7 +95,11 @@ where
         None => return Ok(()),
     };
     let served = state.database(&request.database)?;
-    let settings = request.settings(&request_bounds(state), &served.database().header().joints)?;
+    let settings = request.settings(
+        &request_bounds(state),
+        &served.database().header().joints,
+        &state.rigs,
+    )?;
     let session = compute(state, move || Session::new(served, settings)).await??;
     send(state, out, Outbound::Header(Box::new(session.header()))).await?;
     let mut session = Some(session);

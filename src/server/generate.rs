@@ -5,7 +5,8 @@ use super::state::AppState;
 use crate::corpus::{read_wav_bytes, Word};
 use crate::engine::{self, OfflineConfig, Speech, StepRecord};
 use crate::motion::bvh;
-use crate::stream::{format_frames, ControlsRequest, FrameFormat};
+use crate::retarget::{OutputKind, Retargeter, TargetMotion};
+use crate::stream::{format_frames, ControlsRequest, FrameFormat, JointInfo};
 use crate::{Error, ErrorKind, Result};
 use std::path::Path;
 use std::sync::Arc;
@@ -18,7 +19,10 @@ pub struct GenerateJob {
     pub seed: u64,
     pub controls: ControlsRequest,
     pub frames: FrameFormat,
-    pub bvh: bool,
+    /// The motion as a file too: BVH, GLB or (for `smplx`) NPZ.
+    pub file: Option<OutputKind>,
+    /// The target rig; empty for the database's skeleton.
+    pub target: String,
 }
 
 #[derive(Debug, Clone)]
@@ -29,7 +33,10 @@ pub struct GenerateResult {
     pub frames: Vec<Vec<f32>>,
     pub total_frames: u64,
     pub fps: f64,
-    pub bvh: Option<String>,
+    pub file: Option<Vec<u8>>,
+    /// The target rig's name and skeleton; empty without a target.
+    pub target: String,
+    pub joints: Vec<JointInfo>,
 }
 
 pub async fn generate(
@@ -38,51 +45,97 @@ pub async fn generate(
     transport: &str,
 ) -> Result<GenerateResult> {
     let permit = state.admit(transport)?;
-    let served = state.database(&job.database)?;
-    let max_seconds = state.limits.max_stream_seconds;
-    let result = state
-        .pool
-        .run(move || -> Result<GenerateResult> {
-            let _permit = permit;
-            let (samples, info) =
-                read_wav_bytes(Path::new("request body"), &job.wav).map_err(body_error)?;
-            if info.duration() > max_seconds {
-                return Err(Error::invalid(format!(
-                    "{:.1} s of audio: at most {max_seconds} s",
-                    info.duration()
-                )));
-            }
-            let db = served.database();
-            let controls = job.controls.to_controls(job.seed, &db.header().joints)?;
-            let speech = Speech {
-                samples,
-                seconds: info.duration(),
-                words: job.words,
-            };
-            let config = OfflineConfig {
-                controls,
-                ..OfflineConfig::default()
-            };
-            let generation = engine::generate(db, &served.models, &speech, &config)?;
-            let bvh = if job.bvh {
-                Some(bvh::to_string(&engine::motion_of(db, &generation.frames)?))
-            } else {
-                None
-            };
-            Ok(GenerateResult {
-                database: served.name.clone(),
-                total_frames: generation.frames.len() as u64,
-                frames: format_frames(&served, job.frames, &generation.frames)?,
-                steps: generation.steps,
-                fps: db.header().fps,
-                bvh,
-            })
-        })
-        .await?;
+    let result = match (state.database(&job.database), state.rigs.get(&job.target)) {
+        (Ok(served), Ok(rig)) => {
+            let max_seconds = state.limits.max_stream_seconds;
+            state
+                .pool
+                .run(move || -> Result<GenerateResult> {
+                    let _permit = permit;
+                    run(&served, rig, job, max_seconds)
+                })
+                .await?
+        }
+        (Err(e), _) | (_, Err(e)) => Err(e),
+    };
     if let Err(e) = &result {
         state.metrics.error(e.kind());
     }
     result
+}
+
+fn run(
+    served: &crate::stream::ServedDatabase,
+    rig: Option<Arc<crate::retarget::Rig>>,
+    job: GenerateJob,
+    max_seconds: f64,
+) -> Result<GenerateResult> {
+    if rig.is_some() && job.frames == FrameFormat::Matrices {
+        return Err(Error::invalid(
+            "a target rig needs quaternion frames (or none): matrices are the database's 135 motion features",
+        ));
+    }
+    let (samples, info) = read_wav_bytes(Path::new("request body"), &job.wav).map_err(body_error)?;
+    if info.duration() > max_seconds {
+        return Err(Error::invalid(format!(
+            "{:.1} s of audio: at most {max_seconds} s",
+            info.duration()
+        )));
+    }
+    let db = served.database();
+    let controls = job.controls.to_controls(job.seed, &db.header().joints)?;
+    let speech = Speech {
+        samples,
+        seconds: info.duration(),
+        words: job.words,
+    };
+    let config = OfflineConfig {
+        controls,
+        ..OfflineConfig::default()
+    };
+    let generation = engine::generate(db, &served.models, &speech, &config)?;
+    let file = match (job.file, &rig) {
+        (None, _) => None,
+        // Without a target, the BVH exactly as before.
+        (Some(OutputKind::Bvh), None) => Some(
+            bvh::to_string(&engine::motion_of(db, &generation.frames)?).into_bytes(),
+        ),
+        (Some(kind), _) => {
+            let motion = engine::motion_of(db, &generation.frames)?;
+            let take = TargetMotion::new(&motion, &served.map, rig.clone())?;
+            Some(match kind {
+                OutputKind::Bvh => bvh::to_string(&take.to_bvh_motion()).into_bytes(),
+                OutputKind::Glb => take.to_glb()?,
+                OutputKind::Npz => take.to_npz()?,
+            })
+        }
+    };
+    let mut retarget = match &rig {
+        Some(r) => Some(Retargeter::new(&served.skeleton, &served.map, r.clone())?),
+        None => None,
+    };
+    let joints = rig.as_deref().map_or_else(Vec::new, |r| {
+        r.skeleton
+            .joints
+            .iter()
+            .map(|j| JointInfo {
+                name: j.name.clone(),
+                parent: j.parent,
+                offset: j.offset,
+                rest_rotation: Some([j.rest.w, j.rest.x, j.rest.y, j.rest.z]),
+            })
+            .collect()
+    });
+    Ok(GenerateResult {
+        database: served.name.clone(),
+        total_frames: generation.frames.len() as u64,
+        frames: format_frames(served, job.frames, retarget.as_mut(), &generation.frames)?,
+        steps: generation.steps,
+        fps: db.header().fps,
+        file,
+        target: rig.map_or_else(String::new, |r| r.name.clone()),
+        joints,
+    })
 }
 
 /// An in-memory WAV fails to read with an I/O error only when it is cut short: the caller's

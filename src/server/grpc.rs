@@ -67,7 +67,8 @@ impl pb::gesture_service_server::GestureService for GrpcService {
             seed: r.seed,
             controls: convert::controls(r.controls),
             frames: convert::frame_format(r.frame_format).map_err(|e| grpc_status(&e))?,
-            bvh: r.bvh,
+            file: r.bvh.then_some(crate::retarget::OutputKind::Bvh),
+            target: r.target,
         };
         let result = generate(&self.state, job, "grpc")
             .await
@@ -77,7 +78,12 @@ impl pb::gesture_service_server::GestureService for GrpcService {
             steps,
             frames: result.total_frames,
             fps: result.fps,
-            bvh: result.bvh.unwrap_or_default(),
+            bvh: result
+                .file
+                .map(|b| String::from_utf8_lossy(&b).into_owned())
+                .unwrap_or_default(),
+            target: result.target,
+            joints: result.joints.iter().map(convert::joint).collect(),
         }))
     }
 

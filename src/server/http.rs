@@ -6,6 +6,7 @@ use super::errors::{http_status, kind_name};
 use super::generate::{generate, GenerateJob};
 use super::state::AppState;
 use super::ws::messages::{self, ControlsJson, EnumValue, StepJson, WordJson};
+use crate::retarget::OutputKind;
 use crate::{Error, Result};
 use axum::body::Bytes;
 use axum::extract::rejection::{BytesRejection, QueryRejection};
@@ -104,11 +105,12 @@ async fn info(State(state): State<Arc<AppState>>) -> impl IntoResponse {
         },
         "activeStreams": state.active_streams(),
         "ready": state.is_ready(),
+        "targets": state.rigs.names(),
     }))
 }
 
-/// `POST /v1/generate` query parameters. `database`, `seed` and `frameFormat` are for a WAV
-/// body; a JSON body carries them itself.
+/// `POST /v1/generate` query parameters. `database`, `seed`, `frameFormat` and `target` are
+/// for a WAV body; a JSON body carries them itself.
 #[derive(Debug, Default, Deserialize)]
 #[serde(rename_all = "camelCase", deny_unknown_fields)]
 struct GenerateQuery {
@@ -116,6 +118,7 @@ struct GenerateQuery {
     database: Option<String>,
     seed: Option<u64>,
     frame_format: Option<String>,
+    target: Option<String>,
 }
 
 /// A JSON body: `GenerateRequest` in proto3 JSON, `wav` the WAV file in base64.
@@ -129,12 +132,18 @@ struct GenerateBody {
     seed: u64,
     controls: Option<ControlsJson>,
     frame_format: Option<EnumValue>,
+    target: String,
 }
 
 #[derive(Debug, Serialize)]
 #[serde(rename_all = "camelCase")]
 struct GenerateJsonResponse {
     database: String,
+    /// Only with a target rig: its name and skeleton (the frames' joint order).
+    #[serde(skip_serializing_if = "String::is_empty")]
+    target: String,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    joints: Vec<messages::JointJson>,
     fps: f64,
     frames: u64,
     steps: Vec<StepJson>,
@@ -142,13 +151,17 @@ struct GenerateJsonResponse {
 
 /// A whole utterance at once. The body is either
 /// - a WAV file (any content type but JSON, such as `audio/wav`), with the query parameters
-///   `database`, `seed` and `frameFormat` (no words: a WAV body gives audio-only matching), or
+///   `database`, `seed`, `frameFormat` and `target` (no words: a WAV body gives audio-only
+///   matching), or
 /// - `application/json`: `{"wav": BASE64, "words": [{"text","start","end"}], "database",
-///   "seed", "controls", "frameFormat"}`, gesture.proto's `GenerateRequest` in proto3 JSON.
+///   "seed", "controls", "frameFormat", "target"}`, gesture.proto's `GenerateRequest` in proto3
+///   JSON.
 ///
-/// `?format=bvh` (the default) answers the motion as a BVH file; `?format=json` answers
-/// `{"database", "fps", "frames", "steps": [...]}`, the steps as the WebSocket's step messages
-/// (with frames when `frameFormat` asks). The body may be at most the message-size limit.
+/// `?format=bvh` (the default) answers the motion as a BVH file, `glb` as a binary glTF,
+/// `npz` (target `smplx`) as AMASS-style arrays, all on the target rig when one is named;
+/// `?format=json` answers `{"database", "fps", "frames", "steps": [...]}` (and with a target
+/// `"target"` and `"joints"`), the steps as the WebSocket's step messages (with frames when
+/// `frameFormat` asks). The body may be at most the message-size limit.
 async fn generate_handler(
     State(state): State<Arc<AppState>>,
     query: std::result::Result<Query<GenerateQuery>, QueryRejection>,
@@ -176,15 +189,25 @@ async fn generate_response(
             e.body_text()
         ))
     })?;
-    let bvh = match query.format.as_deref() {
-        None | Some("bvh") => true,
-        Some("json") => false,
-        Some(other) => return Err(Error::invalid(format!("format {other:?}: bvh or json"))),
+    let file = match query.format.as_deref() {
+        None | Some("bvh") => Some(OutputKind::Bvh),
+        Some("glb") => Some(OutputKind::Glb),
+        Some("npz") => Some(OutputKind::Npz),
+        Some("json") => None,
+        Some(other) => {
+            return Err(Error::invalid(format!(
+                "format {other:?}: bvh, glb, npz or json"
+            )))
+        }
     };
     let job = if is_json(headers) {
-        if query.database.is_some() || query.seed.is_some() || query.frame_format.is_some() {
+        if query.database.is_some()
+            || query.seed.is_some()
+            || query.frame_format.is_some()
+            || query.target.is_some()
+        {
             return Err(Error::invalid(
-                "with a JSON body, database, seed and frameFormat go in the body",
+                "with a JSON body, database, seed, frameFormat and target go in the body",
             ));
         }
         let b: GenerateBody = serde_json::from_slice(&body)
@@ -200,7 +223,8 @@ async fn generate_response(
             seed: b.seed,
             controls: convert::controls(b.controls.map(Into::into)),
             frames: convert::frame_format(messages::frame_format(&b.frame_format)?)?,
-            bvh,
+            file,
+            target: b.target,
         }
     } else {
         let frames = query.frame_format.map(EnumValue::Name);
@@ -211,19 +235,32 @@ async fn generate_response(
             seed: query.seed.unwrap_or(0),
             controls: convert::controls(None),
             frames: convert::frame_format(messages::frame_format(&frames)?)?,
-            bvh,
+            file,
+            target: query.target.unwrap_or_default(),
         }
     };
-    let result = generate(state, job, "http").await?;
-    if let Some(text) = result.bvh {
-        return Ok(([(header::CONTENT_TYPE, "text/plain; charset=utf-8")], text).into_response());
+    let mut result = generate(state, job, "http").await?;
+    if let Some(bytes) = result.file.take() {
+        let content_type = match file {
+            Some(OutputKind::Glb) => "model/gltf-binary",
+            Some(OutputKind::Npz) => "application/octet-stream",
+            _ => "text/plain; charset=utf-8",
+        };
+        return Ok(([(header::CONTENT_TYPE, content_type)], bytes).into_response());
     }
+    let joints = result
+        .joints
+        .iter()
+        .map(|j| messages::JointJson::from(convert::joint(j)))
+        .collect();
     let steps = convert::generated_steps(&result)
         .into_iter()
         .map(StepJson::from)
         .collect();
     Ok(Json(GenerateJsonResponse {
         database: result.database,
+        target: result.target,
+        joints,
         fps: result.fps,
         frames: result.total_frames,
         steps,

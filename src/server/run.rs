@@ -10,6 +10,7 @@ use super::state::AppState;
 use super::text_batch::TextBatcher;
 use crate::engine::{self, OfflineConfig, Speech};
 use crate::models::{ModelSet, SessionConfig};
+use crate::retarget::{Retargeter, Rigs};
 use crate::stream::ServedDatabase;
 use crate::{Error, Result};
 use std::collections::BTreeMap;
@@ -189,6 +190,7 @@ fn load(config: &ServerConfig) -> Result<AppState> {
             text.insert(name.clone(), batcher);
         }
     }
+    let rigs = load_rigs(config, &databases)?;
     Ok(AppState::new(
         databases,
         default,
@@ -196,7 +198,31 @@ fn load(config: &ServerConfig) -> Result<AppState> {
         pool,
         metrics,
         text,
+        rigs,
     ))
+}
+
+/// The built-in rigs and the configured custom ones, each checked against every database's
+/// skeleton so that a rig no database can drive fails at startup, not in a stream.
+fn load_rigs(
+    config: &ServerConfig,
+    databases: &BTreeMap<String, Arc<ServedDatabase>>,
+) -> Result<Rigs> {
+    let mut rigs = Rigs::builtin()?;
+    for (name, path) in &config.rigs {
+        rigs.register(name, path)?;
+        tracing::info!("rig {name}: {}", path.display());
+    }
+    for target in rigs.names() {
+        let Some(rig) = rigs.get(&target)? else {
+            continue;
+        };
+        for (name, served) in databases {
+            Retargeter::new(&served.skeleton, &served.map, rig.clone())
+                .map_err(|e| e.context(format!("rig {target} on database {name}")))?;
+        }
+    }
+    Ok(rigs)
 }
 
 /// Runs every model once per database (a second of quiet noise with a word), so the first

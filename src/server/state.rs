@@ -5,6 +5,7 @@ use super::config::Limits;
 use super::metrics::Metrics;
 use super::pool::ComputePool;
 use super::text_batch::TextBatcher;
+use crate::retarget::Rigs;
 use crate::stream::ServedDatabase;
 use crate::{Error, Result};
 use std::collections::BTreeMap;
@@ -33,6 +34,8 @@ pub struct AppState {
     /// Per database, the text encoder batched across its streams (none: each step embeds its
     /// own sentence on the compute pool).
     pub text: BTreeMap<String, TextBatcher>,
+    /// The rigs streams may retarget to (built-in and `--rig`).
+    pub rigs: Rigs,
     active: AtomicUsize,
     ready: AtomicBool,
     phase: watch::Sender<Phase>,
@@ -46,6 +49,7 @@ impl AppState {
         pool: ComputePool,
         metrics: Arc<Metrics>,
         text: BTreeMap<String, TextBatcher>,
+        rigs: Rigs,
     ) -> AppState {
         AppState {
             databases,
@@ -54,6 +58,7 @@ impl AppState {
             metrics,
             pool,
             text,
+            rigs,
             active: AtomicUsize::new(0),
             ready: AtomicBool::new(false),
             phase: watch::channel(Phase::Running).0,

@@ -7,6 +7,7 @@ use crate::matching::matcher::{
     Ablation, AudioMetric, Controls, FirstCode, HeightConstraint, ModalityWeights,
     DEFAULT_FREQUENCY_WEIGHT,
 };
+use crate::retarget::Rigs;
 use crate::{Error, Result};
 use std::time::Duration;
 
@@ -121,6 +122,8 @@ pub struct StreamRequest {
     pub lookahead_codes: Option<u32>,
     /// The client sends no words: steps do not wait for them.
     pub without_words: bool,
+    /// The target rig by name; empty (or `database`) for the database's own skeleton.
+    pub target: String,
 }
 
 /// The server-side bounds a request is checked against.
@@ -134,8 +137,14 @@ pub struct RequestBounds {
 }
 
 impl StreamRequest {
-    /// The session settings, with `joints` the chosen database's canonical joint names.
-    pub fn settings(&self, bounds: &RequestBounds, joints: &[String]) -> Result<StreamSettings> {
+    /// The session settings, with `joints` the chosen database's canonical joint names and
+    /// the target looked up in `rigs` (an unknown one is not found).
+    pub fn settings(
+        &self,
+        bounds: &RequestBounds,
+        joints: &[String],
+        rigs: &Rigs,
+    ) -> Result<StreamSettings> {
         let encoding = self
             .encoding
             .ok_or_else(|| Error::invalid("no audio encoding: PCM_S16LE or PCM_F32LE"))?;
@@ -164,6 +173,7 @@ impl StreamRequest {
             max_stream_seconds: bounds.max_stream_seconds,
             max_word_lead_seconds: bounds.max_word_lead_seconds,
             expect_words: !self.without_words,
+            target: rigs.get(&self.target)?,
         };
         settings.check()?;
         Ok(settings)

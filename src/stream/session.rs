@@ -19,6 +19,7 @@ use crate::engine::{
 };
 use crate::matching::matcher::{AudioMetric, Controls};
 use crate::models::StreamingQuantizer;
+use crate::retarget::{Retargeter, Rig};
 use crate::{Error, Result};
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -35,7 +36,8 @@ pub enum FrameFormat {
     /// None: codes only (nothing is decoded).
     #[default]
     None,
-    /// Per joint of the database skeleton its local rotation, (w, x, y, z).
+    /// Per joint of the database skeleton (or of the target rig) its local rotation,
+    /// (w, x, y, z).
     Quaternions,
     /// The 135-number motion features (15 joints' 3×3 matrices).
     Matrices,
@@ -60,6 +62,8 @@ pub struct StreamSettings {
     pub max_word_lead_seconds: f64,
     /// Words will come; `false` (audio only), or text off, and steps never wait for them.
     pub expect_words: bool,
+    /// The rig frames are retargeted to; `None` for the database's own skeleton.
+    pub target: Option<Arc<Rig>>,
 }
 
 impl StreamSettings {
@@ -76,6 +80,11 @@ impl StreamSettings {
                 "{} channels: must be 1 to {MAX_CHANNELS}",
                 self.channels
             )));
+        }
+        if self.target.is_some() && self.frames == FrameFormat::Matrices {
+            return Err(Error::invalid(
+                "a target rig needs quaternion frames (or none): matrices are the database's 135 motion features",
+            ));
         }
         if self.lookahead_codes > 64 {
             return Err(Error::invalid(format!(
@@ -161,6 +170,8 @@ pub struct Session {
     planner: StepPlanner,
     generator: Generator<'static>,
     decoder: Option<FrameDecoder>,
+    /// Retargets quaternion frames to the stream's target rig.
+    retarget: Option<Retargeter>,
     embedder: ContextEmbedder,
     /// Steps before this one had their settled contexts handed out by `contexts_to_embed`.
     contexts_handed_until: u64,
@@ -215,7 +226,12 @@ impl Session {
                 settings.lookahead_codes,
             )
         });
+        let retarget = match &settings.target {
+            Some(rig) => Some(Retargeter::new(&served.skeleton, &served.map, rig.clone())?),
+            None => None,
+        };
         Ok(Session {
+            retarget,
             resampler: StreamResampler::new(settings.sample_rate, SAMPLE_RATE)?,
             quantizer: served.models.audio.stream(),
             embedder: ContextEmbedder::new(served.models.text.clone()),
@@ -446,7 +462,7 @@ impl Session {
         let mut frames = match self.decoder.as_mut() {
             Some(decoder) => {
                 let f = decoder.finish()?;
-                format_frames(&self.served, self.settings.frames, &f)?
+                format_frames(&self.served, self.settings.frames, self.retarget.as_mut(), &f)?
             }
             None => Vec::new(),
         };
@@ -519,7 +535,7 @@ impl Session {
         let frames = match self.decoder.as_mut() {
             Some(d) => {
                 let f = d.push(&record.choice.codes)?;
-                format_frames(&self.served, self.settings.frames, &f)?
+                format_frames(&self.served, self.settings.frames, self.retarget.as_mut(), &f)?
             }
             None => Vec::new(),
         };

@@ -148,6 +148,7 @@ pub struct StreamConfigJson {
     pub controls: Option<ControlsJson>,
     pub latency: Option<LatencyJson>,
     pub without_words: bool,
+    pub target: String,
 }
 
 impl StreamConfigJson {
@@ -165,6 +166,7 @@ impl StreamConfigJson {
                 lookahead_codes: l.lookahead_codes,
             }),
             without_words: self.without_words,
+            target: self.target,
         })
     }
 }
@@ -262,6 +264,15 @@ mod tests {
         assert_eq!(controls.pose_weight, Some(2.0));
         assert!(controls.ablation.unwrap_or_default().no_text);
         assert_eq!(c.latency.unwrap_or_default().word_wait_ms, Some(100));
+        assert_eq!(c.target, "");
+        let r = client_text(r#"{"type":"config","sampleRate":16000,"target":"vrm"}"#);
+        let Ok(pb::StreamRequest {
+            event: Some(pb::stream_request::Event::Config(c)),
+        }) = r
+        else {
+            panic!("{r:?}")
+        };
+        assert_eq!(c.target, "vrm");
     }
 
     #[test]

@@ -11,12 +11,29 @@ pub struct JointJson {
     pub name: String,
     pub parent: i32,
     pub offset: Vec<f64>,
+    /// (w, x, y, z); only for a target rig's joints.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub rest_rotation: Vec<f64>,
+}
+
+impl From<pb::Joint> for JointJson {
+    fn from(j: pb::Joint) -> JointJson {
+        JointJson {
+            name: j.name,
+            parent: j.parent,
+            offset: j.offset,
+            rest_rotation: j.rest_rotation,
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(rename_all = "camelCase")]
 pub struct HeaderJson {
     pub database: String,
+    /// Only with a target rig.
+    #[serde(skip_serializing_if = "String::is_empty")]
+    pub target: String,
     pub fps: f64,
     pub code_frames: u32,
     pub step_codes: u32,
@@ -135,18 +152,11 @@ impl From<pb::stream_response::Event> for ServerMessage {
         match event {
             Event::Header(h) => ServerMessage::Header(HeaderJson {
                 database: h.database,
+                target: h.target,
                 fps: h.fps,
                 code_frames: h.code_frames,
                 step_codes: h.step_codes,
-                joints: h
-                    .joints
-                    .into_iter()
-                    .map(|j| JointJson {
-                        name: j.name,
-                        parent: j.parent,
-                        offset: j.offset,
-                    })
-                    .collect(),
+                joints: h.joints.into_iter().map(JointJson::from).collect(),
                 skeleton_bvh: h.skeleton_bvh,
                 match_lookahead_seconds: h.match_lookahead_seconds,
                 frame_lookahead_seconds: h.frame_lookahead_seconds,
