@@ -130,7 +130,7 @@ async fn a_grpc_stream_with_a_target_gives_the_frames_of_generate_target() {
         return;
     }
     let server = Server::start(&[]);
-    let take = Take::make(6.0);
+    let take = Take::make(8.0);
     let dir = tempfile::tempdir().expect("tempdir");
     for target in ["vrm", "ue5"] {
         let (header, frames) = grpc_frames(&server, &take, target).await;
@@ -211,7 +211,7 @@ async fn websocket_and_http_take_a_target() {
         return;
     }
     let server = Server::start(&[]);
-    let take = Take::make(3.0);
+    let take = Take::make(8.0);
     let audio: Vec<u8> = take.pcm16.iter().flat_map(|s| s.to_le_bytes()).collect();
     let config = |target: &str, format: &str| {
         json!({"type": "config", "sampleRate": 16000, "encoding": "PCM_S16LE",
