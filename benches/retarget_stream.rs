@@ -127,7 +127,8 @@ fn step_poses(served: &ServedDatabase, take: &Take) -> Vec<Pose> {
         words: take.words.clone(),
     };
     let db = served.database();
-    let g = engine::generate(db, &served.models, &speech, &OfflineConfig::default()).expect("generate");
+    let g =
+        engine::generate(db, &served.models, &speech, &OfflineConfig::default()).expect("generate");
     let features = engine::destandardize(db, &g.frames[64..96]).expect("features");
     apply_features(&served.skeleton, &served.map, &features, &served.base).expect("poses")
 }
@@ -135,11 +136,14 @@ fn step_poses(served: &ServedDatabase, take: &Take) -> Vec<Pose> {
 fn main() {
     let text = default_dir().join("text_encoder.onnx");
     if !default_path().is_file() || !text.is_file() {
-        println!("skipped: the default database or text encoder is absent (made by scripts/setup.sh)");
+        println!(
+            "skipped: the default database or text encoder is absent (made by scripts/setup.sh)"
+        );
         return;
     }
     let models = ModelSet::load(default_dir(), &SessionConfig::default()).expect("models");
-    let served = Arc::new(ServedDatabase::load("default", &default_path(), models).expect("database"));
+    let served =
+        Arc::new(ServedDatabase::load("default", &default_path(), models).expect("database"));
     let dir = tempfile::tempdir().expect("tempdir");
     let take = take(dir.path());
     let rigs = Rigs::builtin().expect("rigs");
@@ -199,14 +203,17 @@ fn report(
     let step = median(step_compute);
     let base = median(wall[0].clone());
     println!("\nper step (median of {RUNS} interleaved streams of the 8 s take; step compute without a target: {step} µs)");
-    println!("target    stream/step   vs database   retarget of 32 frames   share of the step's compute");
+    println!(
+        "target    stream/step   vs database   retarget of 32 frames   share of the step's compute"
+    );
     for (k, (name, rig)) in targets.iter().enumerate() {
         let per = median(wall[k].clone());
         let change = 100.0 * (per as f64 / base as f64 - 1.0);
         let retarget = match rig {
             None => "-".to_string(),
             Some(rig) => {
-                let mut r = Retargeter::new(&served.skeleton, &served.map, rig.clone()).expect("plan");
+                let mut r =
+                    Retargeter::new(&served.skeleton, &served.map, rig.clone()).expect("plan");
                 let mut out = vec![Quat::IDENTITY; rig.skeleton.joints.len()];
                 let mut times = Vec::new();
                 for _ in 0..200 {

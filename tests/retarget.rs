@@ -39,7 +39,9 @@ fn q(axis: Axis, degrees: f64) -> Quat {
 fn pose(skeleton: &Skeleton, rotations: &[(&str, Quat)]) -> Pose {
     let mut p = Motion::rest_pose(skeleton);
     for (name, r) in rotations {
-        let j = skeleton.find(name).unwrap_or_else(|| panic!("no joint {name}"));
+        let j = skeleton
+            .find(name)
+            .unwrap_or_else(|| panic!("no joint {name}"));
         p.rotations[j] = *r;
     }
     p
@@ -50,8 +52,14 @@ fn pose(skeleton: &Skeleton, rotations: &[(&str, Quat)]) -> Pose {
 fn known_poses(s: &Skeleton) -> Vec<(String, Pose)> {
     use Axis::{X, Y, Z};
     let base: Vec<(&str, Vec<(&str, Quat)>)> = vec![
-        ("raised", vec![("LeftArm", q(Z, 90.0)), ("RightArm", q(Z, -90.0))]),
-        ("forward", vec![("LeftArm", q(Y, -90.0)), ("RightArm", q(Y, 90.0))]),
+        (
+            "raised",
+            vec![("LeftArm", q(Z, 90.0)), ("RightArm", q(Z, -90.0))],
+        ),
+        (
+            "forward",
+            vec![("LeftArm", q(Y, -90.0)), ("RightArm", q(Y, 90.0))],
+        ),
         (
             "crossed",
             vec![
@@ -119,7 +127,10 @@ fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 fn angle(a: [f64; 3], b: [f64; 3]) -> f64 {
     let dot: f64 = (0..3).map(|k| a[k] * b[k]).sum();
     let c = qpgesture::motion::rotation::cross(a, b);
-    (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt().atan2(dot).to_degrees()
+    (c[0] * c[0] + c[1] * c[1] + c[2] * c[2])
+        .sqrt()
+        .atan2(dot)
+        .to_degrees()
 }
 
 /// Per side (right, left) the world directions of upper arm, forearm and hand on the source.
@@ -146,11 +157,19 @@ fn rig_fk(rig: &Rig, rotations: &[Quat], hips_t: [f64; 3]) -> (Vec<[f64; 3]>, Ve
     let mut positions: Vec<[f64; 3]> = Vec::new();
     let mut globals: Vec<Quat> = Vec::new();
     for (i, j) in rig.skeleton.joints.iter().enumerate() {
-        let t = if i == rig.bones.hips { hips_t } else { j.offset };
+        let t = if i == rig.bones.hips {
+            hips_t
+        } else {
+            j.offset
+        };
         match j.parent {
             Some(p) => {
                 let d = globals[p].rotate(t);
-                positions.push([positions[p][0] + d[0], positions[p][1] + d[1], positions[p][2] + d[2]]);
+                positions.push([
+                    positions[p][0] + d[0],
+                    positions[p][1] + d[1],
+                    positions[p][2] + d[2],
+                ]);
                 globals.push(globals[p] * rotations[i]);
             }
             None => {
@@ -189,7 +208,14 @@ fn retarget(r: &mut Retargeter, p: &Pose) -> (Vec<Quat>, [f64; 3]) {
 }
 
 /// Every direction of the rig's pose within `tolerance` degrees of the source's.
-fn check_directions(rig: &Rig, r: &mut Retargeter, s: &Skeleton, what: &str, p: &Pose, tolerance: f64) {
+fn check_directions(
+    rig: &Rig,
+    r: &mut Retargeter,
+    s: &Skeleton,
+    what: &str,
+    p: &Pose,
+    tolerance: f64,
+) {
     check_turned(rig, r, s, what, p, tolerance, Quat::IDENTITY)
 }
 
@@ -230,7 +256,11 @@ fn each_targets_rest_pose_comes_from_the_database_rest_exactly() {
             assert!(a < 1e-9, "{}: {} is {a}° from its rest", rig.name, j.name);
         }
         let rest = rig.skeleton.joints[rig.bones.hips].offset;
-        assert!((0..3).all(|k| (hips[k] - rest[k]).abs() < 1e-9), "{}: {hips:?}", rig.name);
+        assert!(
+            (0..3).all(|k| (hips[k] - rest[k]).abs() < 1e-9),
+            "{}: {hips:?}",
+            rig.name
+        );
     }
 }
 
@@ -261,9 +291,17 @@ fn left_stays_left_and_right_stays_right() {
         let (positions, _) = rig_fk(&rig, &out, t);
         let [right, left] = rig.bones.arms;
         let name = |j: usize| rig.skeleton.joints[j].name.to_ascii_lowercase();
-        assert!(name(left.hand).contains("left") || name(left.hand).ends_with("_l"), "{}", name(left.hand));
+        assert!(
+            name(left.hand).contains("left") || name(left.hand).ends_with("_l"),
+            "{}",
+            name(left.hand)
+        );
         let (lh, rh) = (positions[left.hand], positions[right.hand]);
-        assert!(lh[1] > rh[1] + 0.3 / rig.metres_per_unit, "{}: the left hand is raised", rig.name);
+        assert!(
+            lh[1] > rh[1] + 0.3 / rig.metres_per_unit,
+            "{}: the left hand is raised",
+            rig.name
+        );
         // The character's left is +X on every rig (all face +Z).
         assert!(lh[0] > 0.0 && rh[0] < 0.0, "{}: {lh:?} {rh:?}", rig.name);
     }
@@ -281,17 +319,29 @@ fn spine_and_neck_chains_end_where_the_sources_end() {
         let (_, rest) = rig.skeleton.rest_globals();
         let delta = |j: usize| globals[j] * rest[j].conjugate();
         let top = *rig.bones.spine.last().expect("spine");
-        for (target, source) in [(top, "Spine3"), (rig.bones.head, "Head"), (rig.bones.hips, "Hips")] {
+        for (target, source) in [
+            (top, "Spine3"),
+            (rig.bones.head, "Head"),
+            (rig.bones.hips, "Hips"),
+        ] {
             let want = g.rotations[s.find(source).expect("joint")];
             let a = delta(target).angle_between(want);
-            assert!(a < 1e-9, "{}: {} turns {a}° off {source}", rig.name, rig.skeleton.joints[target].name);
+            assert!(
+                a < 1e-9,
+                "{}: {} turns {a}° off {source}",
+                rig.name,
+                rig.skeleton.joints[target].name
+            );
         }
     }
 }
 
 /// The Mixamo-named BVH of an A-pose rig (arms 45° down), identity rests, centimetres.
 fn a_pose_bvh() -> String {
-    let (c, s45) = (std::f64::consts::FRAC_1_SQRT_2, -std::f64::consts::FRAC_1_SQRT_2);
+    let (c, s45) = (
+        std::f64::consts::FRAC_1_SQRT_2,
+        -std::f64::consts::FRAC_1_SQRT_2,
+    );
     let mut text = String::from("HIERARCHY\nROOT mixamorig:Hips\n{\nOFFSET 0 95 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n");
     text += "JOINT mixamorig:Spine\n{\nOFFSET 0 10 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n";
     text += "JOINT mixamorig:Spine1\n{\nOFFSET 0 15 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n";
@@ -302,7 +352,10 @@ fn a_pose_bvh() -> String {
         text += &format!("JOINT mixamorig:{side}Shoulder\n{{\nOFFSET {} 20 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n", x * 3.0);
         text += &format!("JOINT mixamorig:{side}Arm\n{{\nOFFSET {} 0 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n", x * 12.0);
         text += &format!("JOINT mixamorig:{side}ForeArm\n{{\nOFFSET {}\nCHANNELS 3 Zrotation Xrotation Yrotation\n", arm(30.0));
-        text += &format!("JOINT mixamorig:{side}Hand\n{{\nOFFSET {}\nCHANNELS 3 Zrotation Xrotation Yrotation\n", arm(25.0));
+        text += &format!(
+            "JOINT mixamorig:{side}Hand\n{{\nOFFSET {}\nCHANNELS 3 Zrotation Xrotation Yrotation\n",
+            arm(25.0)
+        );
         text += &format!("End Site\n{{\nOFFSET {}\n}}\n}}\n}}\n}}\n}}\n", arm(15.0));
     }
     text += "}\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.0166667\n";
@@ -317,7 +370,8 @@ fn an_a_pose_custom_rig_from_bvh_is_lined_up_with_the_t_pose_database() {
     let path = dir.path().join("apose.bvh");
     std::fs::write(&path, a_pose_bvh()).expect("write");
     let mut rigs = rigs();
-    rigs.register("apose", &path).expect("register the A-pose rig");
+    rigs.register("apose", &path)
+        .expect("register the A-pose rig");
     let rig = rigs.get("apose").expect("get").expect("rig");
     assert_eq!(rig.metres_per_unit, 0.01, "a BVH 1.5 m tall in centimetres");
     assert_eq!((rig.bones.spine.len(), rig.bones.neck.len()), (2, 1));
@@ -371,7 +425,11 @@ fn a_glb_rig_facing_minus_z_with_a_json_map_and_short_chains() {
     let mut skeleton = builtin.skeleton.clone();
     skeleton.joints[0].rest = q(Axis::Y, 180.0) * skeleton.joints[0].rest;
     let dir = tempfile::tempdir().expect("tempdir");
-    std::fs::write(dir.path().join("ue5_back.glb"), rest_glb(&builtin, &skeleton)).expect("glb");
+    std::fs::write(
+        dir.path().join("ue5_back.glb"),
+        rest_glb(&builtin, &skeleton),
+    )
+    .expect("glb");
     let map = serde_json::json!({
         "skeleton": "ue5_back.glb",
         "bones": {
@@ -382,7 +440,8 @@ fn a_glb_rig_facing_minus_z_with_a_json_map_and_short_chains() {
     });
     std::fs::write(dir.path().join("ue5_back.json"), map.to_string()).expect("json");
     let mut rigs = rigs();
-    rigs.register("back", &dir.path().join("ue5_back.json")).expect("register");
+    rigs.register("back", &dir.path().join("ue5_back.json"))
+        .expect("register");
     let rig = rigs.get("back").expect("get").expect("rig");
     assert!(rig.bones.neck.is_empty() && rig.bones.arms[0].shoulder.is_none());
     let (s, map) = source();
@@ -402,7 +461,9 @@ fn a_glb_rig_facing_minus_z_with_a_json_map_and_short_chains() {
     // A map naming a joint the file lacks is refused, naming it.
     let bad = serde_json::json!({"skeleton": "ue5_back.glb", "bones": {"hips": "Pelvis"}});
     std::fs::write(dir.path().join("bad.json"), bad.to_string()).expect("json");
-    let e = rigs.register("bad", &dir.path().join("bad.json")).unwrap_err();
+    let e = rigs
+        .register("bad", &dir.path().join("bad.json"))
+        .unwrap_err();
     assert!(e.to_string().contains("\"Pelvis\""), "{e}");
 }
 
@@ -425,7 +486,12 @@ fn a_vrm_file_maps_itself_through_its_humanoid_extension() {
     let mut rigs = rigs();
     rigs.register("avatar", &path).expect("register the VRM");
     let rig = rigs.get("avatar").expect("get").expect("rig");
-    let names: Vec<&str> = rig.bones.spine.iter().map(|&j| rig.skeleton.joints[j].name.as_str()).collect();
+    let names: Vec<&str> = rig
+        .bones
+        .spine
+        .iter()
+        .map(|&j| rig.skeleton.joints[j].name.as_str())
+        .collect();
     assert_eq!(names, ["spine", "chest"]);
     let (s, map) = source();
     let mut r = Retargeter::new(&s, &map, rig.clone()).expect("plan");
@@ -507,11 +573,15 @@ fn glb_outputs_are_valid_gltf_and_reopen_to_the_same_frames() {
         let take = TargetMotion::new(&motion, &map, rig.clone()).expect("take");
         let bytes = take.to_glb().expect("glb");
         // The gltf crate validates the document as it reads it.
-        let file = gltf::Gltf::from_slice(&bytes).unwrap_or_else(|e| panic!("{}: {e}", take.target));
+        let file =
+            gltf::Gltf::from_slice(&bytes).unwrap_or_else(|e| panic!("{}: {e}", take.target));
         let blob = file.blob.as_deref().expect("a BIN chunk");
         let doc = &file.document;
         assert_eq!(doc.nodes().count(), take.skeleton.joints.len() + 1);
-        assert_eq!(doc.skins().next().expect("skin").joints().count(), take.skeleton.joints.len());
+        assert_eq!(
+            doc.skins().next().expect("skin").joints().count(),
+            take.skeleton.joints.len()
+        );
         let animation = doc.animations().next().expect("an animation");
         let mut rotations = 0;
         for channel in animation.channels() {
@@ -553,15 +623,26 @@ fn smplx_npz_round_trips_through_its_own_forward_kinematics() {
     let take = TargetMotion::new(&motion, &map, Some(rig.clone())).expect("take");
     let npz = Npz::from_bytes(&take.to_npz().expect("npz")).expect("reopen");
     let n = motion.frames.len();
-    let shape = |name: &str| npz.get(name).unwrap_or_else(|| panic!("no {name}")).shape.clone();
+    let shape = |name: &str| {
+        npz.get(name)
+            .unwrap_or_else(|| panic!("no {name}"))
+            .shape
+            .clone()
+    };
     assert_eq!(shape("poses"), [n, SMPLX_JOINTS * 3]);
     assert_eq!(shape("trans"), [n, 3]);
     assert_eq!(shape("betas"), [16]);
     assert_eq!(shape("root_orient"), [n, 3]);
     assert_eq!(shape("pose_body"), [n, 63]);
     assert_eq!(shape("pose_hand"), [n, 90]);
-    assert_eq!(npz.get("gender").map(|a| &a.data), Some(&Data::Text("neutral".into())));
-    assert_eq!(npz.get("mocap_framerate").and_then(|a| a.as_f64()), Some(&[60.0][..]));
+    assert_eq!(
+        npz.get("gender").map(|a| &a.data),
+        Some(&Data::Text("neutral".into()))
+    );
+    assert_eq!(
+        npz.get("mocap_framerate").and_then(|a| a.as_f64()),
+        Some(&[60.0][..])
+    );
     let poses = npz.get("poses").and_then(|a| a.as_f64()).expect("f8 poses");
     let trans = npz.get("trans").and_then(|a| a.as_f64()).expect("f8 trans");
     // pose_body is poses' joints 1..22.
@@ -571,7 +652,10 @@ fn smplx_npz_round_trips_through_its_own_forward_kinematics() {
     let (s, _) = source();
     for (f, (rotations, pelvis)) in frames.iter().enumerate() {
         for (j, r) in rotations.iter().enumerate() {
-            assert!(r.angle_between(take.rotations[f][j]) < 1e-9, "frame {f} joint {j}");
+            assert!(
+                r.angle_between(take.rotations[f][j]) < 1e-9,
+                "frame {f} joint {j}"
+            );
         }
         assert!((0..3).all(|k| (pelvis[k] - take.hips_translations[f][k]).abs() < 1e-9));
         // Its own forward kinematics puts the arms where the source's are.
@@ -597,7 +681,10 @@ fn smplx_npz_round_trips_through_its_own_forward_kinematics() {
 fn numpy_reads_the_npz() {
     let python = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/.venv/bin/python");
     if !python.exists() {
-        eprintln!("skipped: {} is absent (made by scripts/setup.sh)", python.display());
+        eprintln!(
+            "skipped: {} is absent (made by scripts/setup.sh)",
+            python.display()
+        );
         return;
     }
     let motion = source_motion();
@@ -614,8 +701,19 @@ fn numpy_reads_the_npz() {
         .output()
         .expect("python");
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert_eq!(text.trim(), format!("({}, 165) ({}, 3) (16,) neutral 60.0", motion.frames.len(), motion.frames.len()));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        text.trim(),
+        format!(
+            "({}, 165) ({}, 3) (16,) neutral 60.0",
+            motion.frames.len(),
+            motion.frames.len()
+        )
+    );
 }
 
 #[test]

@@ -28,7 +28,11 @@ fn words_file(wav: &Path) -> PathBuf {
 }
 
 /// Every frame of a gRPC stream of `take` with `target`, in order, and its header.
-async fn grpc_frames(server: &Server, take: &Take, target: &str) -> (pb::StreamHeader, Vec<Vec<f32>>) {
+async fn grpc_frames(
+    server: &Server,
+    take: &Take,
+    target: &str,
+) -> (pb::StreamHeader, Vec<Vec<f32>>) {
     use pb::stream_request::Event;
     let msg = |e: Event| pb::StreamRequest { event: Some(e) };
     let mut requests = vec![msg(Event::Config(pb::StreamConfig {
@@ -48,7 +52,11 @@ async fn grpc_frames(server: &Server, take: &Take, target: &str) -> (pb::StreamH
         }))
     }));
     let bytes: Vec<u8> = take.pcm16.iter().flat_map(|s| s.to_le_bytes()).collect();
-    requests.extend(bytes.chunks(3200).map(|c| msg(Event::Audio(pb::AudioChunk { data: c.to_vec() }))));
+    requests.extend(
+        bytes
+            .chunks(3200)
+            .map(|c| msg(Event::Audio(pb::AudioChunk { data: c.to_vec() }))),
+    );
     requests.push(msg(Event::End(pb::EndOfStream {})));
     let (tx, rx) = tokio::sync::mpsc::channel(16);
     tokio::spawn(async move {
@@ -112,7 +120,14 @@ async fn grpc_refusal(server: &Server, config: pb::StreamConfig) -> tonic::Statu
 
 fn generate_bvh(take: &Take, target: &str, out: &Path) -> qpgesture::motion::Motion {
     let status = std::process::Command::new(env!("CARGO_BIN_EXE_qpgesture"))
-        .args(["generate", "--seed", &SEED.to_string(), "--target", target, "--audio"])
+        .args([
+            "generate",
+            "--seed",
+            &SEED.to_string(),
+            "--target",
+            target,
+            "--audio",
+        ])
         .arg(&take.wav)
         .arg("--words")
         .arg(words_file(&take.wav))
@@ -141,13 +156,22 @@ async fn a_grpc_stream_with_a_target_gives_the_frames_of_generate_target() {
             .expect("get")
             .expect("rig");
         let names: Vec<&str> = header.joints.iter().map(|j| j.name.as_str()).collect();
-        let want: Vec<&str> = rig.skeleton.joints.iter().map(|j| j.name.as_str()).collect();
+        let want: Vec<&str> = rig
+            .skeleton
+            .joints
+            .iter()
+            .map(|j| j.name.as_str())
+            .collect();
         assert_eq!(names, want);
         assert!(header.joints.iter().all(|j| j.rest_rotation.len() == 4));
         let (rest, _) = bvh::parse(&header.skeleton_bvh, Path::new("header")).expect("rest BVH");
         assert_eq!(rest.skeleton.joints.len(), names.len());
         let motion = generate_bvh(&take, target, &dir.path().join(format!("{target}.bvh")));
-        assert_eq!(motion.frames.len(), frames.len(), "{target}: every frame once");
+        assert_eq!(
+            motion.frames.len(),
+            frames.len(),
+            "{target}: every frame once"
+        );
         for (f, (streamed, offline)) in frames.iter().zip(&motion.frames).enumerate() {
             assert_eq!(streamed.len(), 4 * names.len());
             for (j, name) in names.iter().enumerate() {
@@ -183,12 +207,16 @@ async fn ws_stream(server: &Server, config: Value, audio: &[u8]) -> (Vec<Value>,
     let (mut ws, _): (Ws, _) = tokio_tungstenite::connect_async(server.ws_url("/v1/stream"))
         .await
         .expect("connect");
-    ws.send(Message::text(config.to_string())).await.expect("config");
+    ws.send(Message::text(config.to_string()))
+        .await
+        .expect("config");
     if !audio.is_empty() {
         for c in audio.chunks(3200) {
             ws.send(Message::binary(c.to_vec())).await.expect("audio");
         }
-        ws.send(Message::text(json!({"type": "end"}).to_string())).await.expect("end");
+        ws.send(Message::text(json!({"type": "end"}).to_string()))
+            .await
+            .expect("end");
     }
     let mut messages = Vec::new();
     let read = async {
@@ -201,7 +229,9 @@ async fn ws_stream(server: &Server, config: Value, audio: &[u8]) -> (Vec<Value>,
         }
         None
     };
-    let close = tokio::time::timeout(Duration::from_secs(120), read).await.expect("in time");
+    let close = tokio::time::timeout(Duration::from_secs(120), read)
+        .await
+        .expect("in time");
     (messages, close)
 }
 
@@ -217,36 +247,61 @@ async fn websocket_and_http_take_a_target() {
         json!({"type": "config", "sampleRate": 16000, "encoding": "PCM_S16LE",
                "frameFormat": format, "withoutWords": true, "target": target})
     };
-    let (messages, close) = ws_stream(&server, config("mixamo", "FRAME_FORMAT_QUATERNIONS"), &audio).await;
+    let (messages, close) = ws_stream(
+        &server,
+        config("mixamo", "FRAME_FORMAT_QUATERNIONS"),
+        &audio,
+    )
+    .await;
     assert_eq!(close, Some(1000));
     let header = &messages[0];
     assert_eq!(header["type"], "header");
     assert_eq!(header["target"], "mixamo");
     let joints = header["joints"].as_array().expect("joints");
     assert_eq!(joints[0]["name"], "mixamorig:Hips");
-    assert!(joints.iter().all(|j| j["restRotation"].as_array().is_some_and(|r| r.len() == 4)));
-    let step = messages.iter().find(|m| m["type"] == "step" && !m["frames"].as_array().is_some_and(Vec::is_empty));
+    assert!(joints
+        .iter()
+        .all(|j| j["restRotation"].as_array().is_some_and(|r| r.len() == 4)));
+    let step = messages
+        .iter()
+        .find(|m| m["type"] == "step" && !m["frames"].as_array().is_some_and(Vec::is_empty));
     let frame = &step.expect("a step with frames")["frames"][0];
     assert_eq!(frame.as_array().map(Vec::len), Some(4 * joints.len()));
     // No target: the header has neither a target nor rest rotations.
     let (messages, _) = ws_stream(&server, config("", "FRAME_FORMAT_NONE"), &audio).await;
     assert!(messages[0].get("target").is_none());
     assert!(messages[0]["joints"][0].get("restRotation").is_none());
-    let (messages, close) = ws_stream(&server, config("maya", "FRAME_FORMAT_QUATERNIONS"), &[]).await;
-    assert_eq!(messages.last().map(|m| m["code"].clone()), Some(json!("not_found")));
+    let (messages, close) =
+        ws_stream(&server, config("maya", "FRAME_FORMAT_QUATERNIONS"), &[]).await;
+    assert_eq!(
+        messages.last().map(|m| m["code"].clone()),
+        Some(json!("not_found"))
+    );
     assert_eq!(close, Some(1008));
 
     let wav = take.wav_bytes();
     let post = |query: String| {
         let wav = wav.clone();
         let addr = server.http;
-        async move { http(addr, "POST", &format!("/v1/generate?{query}"), Some("audio/wav"), &wav).await }
+        async move {
+            http(
+                addr,
+                "POST",
+                &format!("/v1/generate?{query}"),
+                Some("audio/wav"),
+                &wav,
+            )
+            .await
+        }
     };
     let r = post("target=ue5".into()).await;
     assert_eq!(r.status, 200, "{}", r.text());
     assert!(r.text().contains("JOINT spine_05"));
     let r = post("target=vrm&format=glb".into()).await;
-    assert_eq!((r.status, r.header("content-type")), (200, Some("model/gltf-binary")));
+    assert_eq!(
+        (r.status, r.header("content-type")),
+        (200, Some("model/gltf-binary"))
+    );
     assert!(r.body.starts_with(b"glTF"));
     let r = post("target=smplx&format=npz".into()).await;
     assert_eq!(r.status, 200);
@@ -258,9 +313,20 @@ async fn websocket_and_http_take_a_target() {
     assert_eq!(body["target"], "vrm");
     assert_eq!(body["joints"][0]["name"], "hips");
     let r = post("target=maya".into()).await;
-    assert_eq!((r.status, r.json()["error"].clone()), (404, json!("not_found")));
+    assert_eq!(
+        (r.status, r.json()["error"].clone()),
+        (404, json!("not_found"))
+    );
     let r = post("format=npz".into()).await;
-    assert_eq!(r.status, 400, "an .npz needs the smplx target: {}", r.text());
+    assert_eq!(
+        r.status,
+        400,
+        "an .npz needs the smplx target: {}",
+        r.text()
+    );
     let info = http(server.http, "GET", "/v1/info", None, b"").await.json();
-    assert_eq!(info["targets"], json!(["database", "mixamo", "smplx", "ue5", "vrm"]));
+    assert_eq!(
+        info["targets"],
+        json!(["database", "mixamo", "smplx", "ue5", "vrm"])
+    );
 }

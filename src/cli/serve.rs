@@ -244,7 +244,10 @@ impl ServeArgs {
         let rigs = if self.rigs.is_empty() {
             file.rigs.clone().unwrap_or_default().into_iter().collect()
         } else {
-            self.rigs.iter().map(|e| rig_entry(e)).collect::<Result<_>>()?
+            self.rigs
+                .iter()
+                .map(|e| rig_entry(e))
+                .collect::<Result<_>>()?
         };
         Ok((databases, rigs))
     }

@@ -91,7 +91,10 @@ impl Table {
         self.chain(
             parent,
             &[
-                (names[0], [x(clavicle_at[0]), clavicle_at[1], clavicle_at[2]]),
+                (
+                    names[0],
+                    [x(clavicle_at[0]), clavicle_at[1], clavicle_at[2]],
+                ),
                 (names[1], [x(upper), SHOULDER_Y, 0.0]),
                 (names[2], [x(upper + UPPER_ARM), SHOULDER_Y, 0.0]),
                 (names[3], [x(upper + UPPER_ARM + FOREARM), SHOULDER_Y, 0.0]),
@@ -136,7 +139,10 @@ impl Table {
         for (i, e) in self.entries.iter().enumerate() {
             let parent = match &e.parent {
                 Some(p) => Some(index(p).filter(|&p| p < i).ok_or_else(|| {
-                    Error::Internal(format!("built-in rig: `{}` before its parent `{p}`", e.name))
+                    Error::Internal(format!(
+                        "built-in rig: `{}` before its parent `{p}`",
+                        e.name
+                    ))
                 })?),
                 None => None,
             };
@@ -277,7 +283,12 @@ fn vrm() -> Result<Rig> {
         &["neck"],
         "head",
         [
-            ["rightShoulder", "rightUpperArm", "rightLowerArm", "rightHand"],
+            [
+                "rightShoulder",
+                "rightUpperArm",
+                "rightLowerArm",
+                "rightHand",
+            ],
             ["leftShoulder", "leftUpperArm", "leftLowerArm", "leftHand"],
         ],
     )?;
@@ -309,7 +320,11 @@ fn mixamo() -> Result<Rig> {
             [0.06, 1.39, 0.0],
         );
         let leg = ["UpLeg", "Leg", "Foot", "ToeBase", "Toe_End"].map(n);
-        t.leg(&m("Hips"), side, &[&leg[0], &leg[1], &leg[2], &leg[3], &leg[4]]);
+        t.leg(
+            &m("Hips"),
+            side,
+            &[&leg[0], &leg[1], &leg[2], &leg[3], &leg[4]],
+        );
     }
     let skeleton = t.skeleton(Axes::YAlongBone, 0.01)?;
     let arm = |s: &str| ["Shoulder", "Arm", "ForeArm", "Hand"].map(|p| m(&format!("{s}{p}")));
@@ -397,7 +412,12 @@ pub(super) fn smplx_bones(skeleton: &RigSkeleton) -> Result<BoneMap> {
         &["neck"],
         "head",
         [
-            ["right_collar", "right_shoulder", "right_elbow", "right_wrist"],
+            [
+                "right_collar",
+                "right_shoulder",
+                "right_elbow",
+                "right_wrist",
+            ],
             ["left_collar", "left_shoulder", "left_elbow", "left_wrist"],
         ],
     )
@@ -439,7 +459,10 @@ mod tests {
                 assert!((p[k] - want[k]).abs() < 1e-9, "{name}: {p:?}");
             }
             // Bone rolls: the arm's rest rotation is far from the identity.
-            assert!(rotations[hand].angle_between(Quat::IDENTITY) > 45.0, "{name}");
+            assert!(
+                rotations[hand].angle_between(Quat::IDENTITY) > 45.0,
+                "{name}"
+            );
         }
     }
 
@@ -449,8 +472,16 @@ mod tests {
         let s = &rig.skeleton;
         let lower_r = &s.joints[s.find("lowerarm_r").unwrap()];
         let lower_l = &s.joints[s.find("lowerarm_l").unwrap()];
-        assert!((lower_r.offset[0] + 28.0).abs() < 1e-9, "{:?}", lower_r.offset);
-        assert!((lower_l.offset[0] - 28.0).abs() < 1e-9, "{:?}", lower_l.offset);
+        assert!(
+            (lower_r.offset[0] + 28.0).abs() < 1e-9,
+            "{:?}",
+            lower_r.offset
+        );
+        assert!(
+            (lower_l.offset[0] - 28.0).abs() < 1e-9,
+            "{:?}",
+            lower_l.offset
+        );
         let mixamo = builtin("mixamo").unwrap().unwrap();
         let m = &mixamo.skeleton;
         let fore = &m.joints[m.find("mixamorig:LeftForeArm").unwrap()];

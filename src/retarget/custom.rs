@@ -173,24 +173,21 @@ fn vrm_bones(
 fn from_json(name: &str, path: &Path) -> Result<Rig> {
     let doc: Value = serde_json::from_slice(&read(path)?)
         .map_err(|e| Error::invalid(format!("{}: not JSON: {e}", path.display())))?;
-    let file = doc
-        .get("skeleton")
-        .and_then(Value::as_str)
-        .ok_or_else(|| {
-            Error::invalid(format!(
-                "{}: no \"skeleton\" (the BVH, glTF or VRM file of the rig)",
-                path.display()
-            ))
-        })?;
+    let file = doc.get("skeleton").and_then(Value::as_str).ok_or_else(|| {
+        Error::invalid(format!(
+            "{}: no \"skeleton\" (the BVH, glTF or VRM file of the rig)",
+            path.display()
+        ))
+    })?;
     let skeleton_path = path.parent().unwrap_or(Path::new(".")).join(file);
     let (skeleton, metres) = skeleton_file(&skeleton_path)?;
     let metres = doc
         .get("metresPerUnit")
         .and_then(Value::as_f64)
         .unwrap_or(metres);
-    let bones = doc.get("bones").ok_or_else(|| {
-        Error::invalid(format!("{}: no \"bones\" map", path.display()))
-    })?;
+    let bones = doc
+        .get("bones")
+        .ok_or_else(|| Error::invalid(format!("{}: no \"bones\" map", path.display())))?;
     let map = bone_map(bones, &skeleton, path)?;
     Rig::new(name, skeleton, map, metres)
 }
@@ -203,11 +200,24 @@ fn bone_map(bones: &Value, skeleton: &RigSkeleton, path: &Path) -> Result<BoneMa
         return Err(bad("\"bones\" must be an object".into()));
     };
     const KEYS: [&str; 12] = [
-        "hips", "spine", "neck", "head", "leftShoulder", "leftUpperArm", "leftLowerArm",
-        "leftHand", "rightShoulder", "rightUpperArm", "rightLowerArm", "rightHand",
+        "hips",
+        "spine",
+        "neck",
+        "head",
+        "leftShoulder",
+        "leftUpperArm",
+        "leftLowerArm",
+        "leftHand",
+        "rightShoulder",
+        "rightUpperArm",
+        "rightLowerArm",
+        "rightHand",
     ];
     if let Some(k) = fields.keys().find(|k| !KEYS.contains(&k.as_str())) {
-        return Err(bad(format!("unknown bone {k:?} (expected {})", KEYS.join(", "))));
+        return Err(bad(format!(
+            "unknown bone {k:?} (expected {})",
+            KEYS.join(", ")
+        )));
     }
     let find = |name: &str| {
         skeleton
@@ -234,7 +244,9 @@ fn bone_map(bones: &Value, skeleton: &RigSkeleton, path: &Path) -> Result<BoneMa
                         .and_then(find)
                 })
                 .collect(),
-            Some(_) => Err(bad(format!("{key:?} must be a joint name or a list of them"))),
+            Some(_) => Err(bad(format!(
+                "{key:?} must be a joint name or a list of them"
+            ))),
         }
     };
     let arm = |side: &str| -> Result<Arm> {

@@ -85,7 +85,8 @@ fn inverse_bind(r: Quat, p: [f64; 3], s: f64) -> [f32; 16] {
 pub fn glb(anim: &RigAnimation) -> Result<Vec<u8>> {
     let joints = &anim.skeleton.joints;
     let frames = anim.rotations.len();
-    if anim.hips_translations.len() != frames || anim.rotations.iter().any(|r| r.len() != joints.len())
+    if anim.hips_translations.len() != frames
+        || anim.rotations.iter().any(|r| r.len() != joints.len())
     {
         return Err(Error::Internal(
             "an animation whose frames do not fit its rig".into(),
@@ -140,8 +141,7 @@ pub fn glb(anim: &RigAnimation) -> Result<Vec<u8>> {
     root["accessors"] = json!(b.accessors);
     root["bufferViews"] = json!(b.views);
     root["buffers"] = json!([{"byteLength": b.bin.len()}]);
-    let text = serde_json::to_vec(&root)
-        .map_err(|e| Error::Internal(format!("glTF JSON: {e}")))?;
+    let text = serde_json::to_vec(&root).map_err(|e| Error::Internal(format!("glTF JSON: {e}")))?;
     Ok(container(text, b.bin))
 }
 
@@ -220,7 +220,9 @@ pub fn read_json(bytes: &[u8], path: &Path) -> Result<Value> {
         if bytes.get(16..20) != Some(b"JSON") {
             return Err(bad("a GLB whose first chunk is not JSON"));
         }
-        bytes.get(20..20 + len).ok_or_else(|| bad("a GLB cut short"))?
+        bytes
+            .get(20..20 + len)
+            .ok_or_else(|| bad("a GLB cut short"))?
     } else {
         bytes
     };
@@ -244,15 +246,13 @@ fn node_transform(node: &Value) -> (Quat, [f64; 3], [f64; 3]) {
             (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt().max(1e-12)
         });
         let r: Mat3 = std::array::from_fn(|row| std::array::from_fn(|c| col(c)[row] / scale[c]));
-        return (
-            Quat::from_matrix_nearest(&r),
-            [m[12], m[13], m[14]],
-            scale,
-        );
+        return (Quat::from_matrix_nearest(&r), [m[12], m[13], m[14]], scale);
     }
     let r = numbers("rotation")
         .filter(|r| r.len() == 4)
-        .map_or(Quat::IDENTITY, |r| Quat::new(r[3], r[0], r[1], r[2]).normalize());
+        .map_or(Quat::IDENTITY, |r| {
+            Quat::new(r[3], r[0], r[1], r[2]).normalize()
+        });
     let t = numbers("translation")
         .filter(|t| t.len() == 3)
         .map_or([0.0; 3], |t| [t[0], t[1], t[2]]);
@@ -281,7 +281,12 @@ pub fn skin_skeleton(doc: &Value, path: &Path) -> Result<(RigSkeleton, Vec<Optio
         .ok_or_else(|| bad("a skin joint that is not a node"))?;
     let mut parent: Vec<Option<usize>> = vec![None; nodes.len()];
     for (i, n) in nodes.iter().enumerate() {
-        for c in n.get("children").and_then(Value::as_array).into_iter().flatten() {
+        for c in n
+            .get("children")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+        {
             let c = c
                 .as_u64()
                 .map(|c| c as usize)
@@ -395,10 +400,15 @@ mod tests {
         let world = [s * rx[0] + p[0], s * rx[1] + p[1], s * rx[2] + p[2]];
         let back: Vec<f64> = (0..3)
             .map(|row| {
-                (0..3).map(|c| inv[c * 4 + row] as f64 * world[c]).sum::<f64>()
+                (0..3)
+                    .map(|c| inv[c * 4 + row] as f64 * world[c])
+                    .sum::<f64>()
                     + inv[12 + row] as f64
             })
             .collect();
-        assert!((back[0] - 1.0).abs() < 1e-3 && back[1].abs() < 1e-3, "{back:?}");
+        assert!(
+            (back[0] - 1.0).abs() < 1e-3 && back[1].abs() < 1e-3,
+            "{back:?}"
+        );
     }
 }

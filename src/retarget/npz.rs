@@ -226,7 +226,10 @@ mod tests {
     #[test]
     fn arrays_round_trip_with_aligned_headers() {
         let mut npz = Npz::default();
-        npz.push("poses", Array::f64(vec![2, 3], vec![1.0, -2.5, 3.0, 0.0, 1e-9, 7.0]));
+        npz.push(
+            "poses",
+            Array::f64(vec![2, 3], vec![1.0, -2.5, 3.0, 0.0, 1e-9, 7.0]),
+        );
         npz.push("betas", Array::f64(vec![4], vec![0.0; 4]));
         npz.push("rate", Array::scalar_f64(60.0));
         npz.push("n", Array::scalar_i64(16));

@@ -42,7 +42,9 @@ impl Rigs {
             )));
         }
         if name == DATABASE_TARGET || self.rigs.contains_key(name) {
-            return Err(Error::invalid(format!("rig name {name:?} is already taken")));
+            return Err(Error::invalid(format!(
+                "rig name {name:?} is already taken"
+            )));
         }
         let rig = custom::load(name, path)?;
         self.rigs.insert(name.to_string(), Arc::new(rig));
@@ -52,9 +54,9 @@ impl Rigs {
     /// Registers `NAME=FILE` entries.
     pub fn register_all(&mut self, entries: &[String]) -> Result<()> {
         for entry in entries {
-            let (name, file) = entry.split_once('=').ok_or_else(|| {
-                Error::invalid(format!("--rig {entry:?}: expected NAME=FILE"))
-            })?;
+            let (name, file) = entry
+                .split_once('=')
+                .ok_or_else(|| Error::invalid(format!("--rig {entry:?}: expected NAME=FILE")))?;
             self.register(name.trim(), Path::new(file.trim()))?;
         }
         Ok(())
@@ -94,12 +96,17 @@ mod tests {
         assert_eq!(rigs.get("vrm").unwrap().unwrap().name, "vrm");
         let e = rigs.get("maya").unwrap_err();
         assert_eq!(e.kind(), crate::ErrorKind::NotFound);
-        assert!(e.to_string().contains("database, mixamo, smplx, ue5, vrm"), "{e}");
+        assert!(
+            e.to_string().contains("database, mixamo, smplx, ue5, vrm"),
+            "{e}"
+        );
         let mut rigs = rigs;
         assert!(rigs.register("vrm", Path::new("x.vrm")).is_err());
         assert!(rigs.register("a b", Path::new("x.vrm")).is_err());
         assert!(rigs.register_all(&["nofile".into()]).is_err());
-        let e = rigs.register("mine", Path::new("/nonexistent/rig.bvh")).unwrap_err();
+        let e = rigs
+            .register("mine", Path::new("/nonexistent/rig.bvh"))
+            .unwrap_err();
         assert_eq!(e.kind(), crate::ErrorKind::NotFound);
     }
 }

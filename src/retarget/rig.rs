@@ -87,7 +87,10 @@ impl RigSkeleton {
             if numbers.clone().any(|v| !v.is_finite()) || j.rest.norm() < 1e-6 {
                 return Err(Error::mismatch(
                     what,
-                    format!("joint `{}` has a non-finite offset or rest rotation", j.name),
+                    format!(
+                        "joint `{}` has a non-finite offset or rest rotation",
+                        j.name
+                    ),
                 ));
             }
             if self.joints[..i].iter().any(|o| o.name == j.name) {
@@ -212,7 +215,12 @@ impl BoneMap {
         }
         out.push(("head".to_string(), self.head));
         for (side, arm) in SIDES.iter().zip(&self.arms) {
-            let bones = [arm.shoulder, Some(arm.upper), Some(arm.lower), Some(arm.hand)];
+            let bones = [
+                arm.shoulder,
+                Some(arm.upper),
+                Some(arm.lower),
+                Some(arm.hand),
+            ];
             for (part, bone) in ARM_PARTS.iter().zip(bones) {
                 if let Some(j) = bone {
                     out.push((format!("{side}{part}"), j));

@@ -38,7 +38,11 @@ fn finger_layout(finger: &str) -> [[f64; 3]; 4] {
     };
     std::array::from_fn(|k| {
         let t = k as f64;
-        [base[0] + step * t, base[1], base[2] + (z - base[2]) * t / 3.0]
+        [
+            base[0] + step * t,
+            base[1],
+            base[2] + (z - base[2]) * t / 3.0,
+        ]
     })
 }
 
@@ -254,7 +258,12 @@ mod tests {
     #[test]
     fn the_rig_has_the_smplx_joint_order() {
         let rig = rig().unwrap();
-        let names: Vec<&str> = rig.skeleton.joints.iter().map(|j| j.name.as_str()).collect();
+        let names: Vec<&str> = rig
+            .skeleton
+            .joints
+            .iter()
+            .map(|j| j.name.as_str())
+            .collect();
         assert_eq!(names.len(), SMPLX_JOINTS);
         assert_eq!(&names[..4], ["pelvis", "left_hip", "right_hip", "spine1"]);
         assert_eq!(names[12], "neck");
@@ -274,7 +283,10 @@ mod tests {
             .collect();
         assert_eq!(
             &parents[..25],
-            [-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 15, 15, 15]
+            [
+                -1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 15, 15,
+                15
+            ]
         );
         assert_eq!(&parents[25..31], [20, 25, 26, 20, 28, 29]);
         assert_eq!(&parents[40..43], [21, 40, 41]);
@@ -291,7 +303,10 @@ mod tests {
             let q = Quat::from_axis_angle(axis, f64::to_radians(degrees));
             let v = axis_angle(q);
             let angle = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-            assert!((angle.to_degrees() - degrees).abs() < 1e-9, "{degrees}: {v:?}");
+            assert!(
+                (angle.to_degrees() - degrees).abs() < 1e-9,
+                "{degrees}: {v:?}"
+            );
             assert!(from_axis_angle(v).angle_between(q) < 1e-9);
         }
     }

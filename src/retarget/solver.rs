@@ -129,8 +129,15 @@ fn swing(from: [f64; 3], to: [f64; 3]) -> Quat {
             return Quat::IDENTITY;
         }
         // Opposite: half a turn about any axis across them.
-        let across = if a[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
-        return Quat::from_axis_angle(crate::motion::rotation::cross(a, across), std::f64::consts::PI);
+        let across = if a[0].abs() < 0.9 {
+            [1.0, 0.0, 0.0]
+        } else {
+            [0.0, 1.0, 0.0]
+        };
+        return Quat::from_axis_angle(
+            crate::motion::rotation::cross(a, across),
+            std::f64::consts::PI,
+        );
     }
     Quat::from_axis_angle(c, s.atan2(dot))
 }
@@ -203,10 +210,7 @@ impl Retargeter {
         let source_rest = RestFrame::new(&source_rig);
         let target_rest = RestFrame::new(&rig.skeleton);
         let to = &rig.bones;
-        let (s, t) = (
-            body_axes(&source_rest, &from),
-            body_axes(&target_rest, to),
-        );
+        let (s, t) = (body_axes(&source_rest, &from), body_axes(&target_rest, to));
         // F = T · Sᵀ: source axes onto the rig's.
         let f: crate::motion::Mat3 = std::array::from_fn(|r| {
             std::array::from_fn(|c| (0..3).map(|k| t[r][k] * s[c][k]).sum())
@@ -255,7 +259,11 @@ impl Retargeter {
                 .arm_directions(&source_rig, src)
                 .map(|d| facing.rotate(d));
             let target_dirs = target_rest.arm_directions(&rig.skeleton, dst);
-            let pairs = [(src.upper, dst.upper), (src.lower, dst.lower), (src.hand, dst.hand)];
+            let pairs = [
+                (src.upper, dst.upper),
+                (src.lower, dst.lower),
+                (src.hand, dst.hand),
+            ];
             for (k, (s, d)) in pairs.into_iter().enumerate() {
                 drives[d] = Drive::Sample {
                     from: s,
@@ -278,7 +286,11 @@ impl Retargeter {
         Ok(Retargeter {
             drives,
             target_rest: target_rest.rotations,
-            source_rest_inverse: source_rest.rotations.iter().map(|q| q.conjugate()).collect(),
+            source_rest_inverse: source_rest
+                .rotations
+                .iter()
+                .map(|q| q.conjugate())
+                .collect(),
             source_parents: source.joints.iter().map(|j| j.parent).collect(),
             source_root: from.hips,
             source_root_rest: source_rest.positions[from.hips],

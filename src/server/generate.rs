@@ -75,7 +75,8 @@ fn run(
             "a target rig needs quaternion frames (or none): matrices are the database's 135 motion features",
         ));
     }
-    let (samples, info) = read_wav_bytes(Path::new("request body"), &job.wav).map_err(body_error)?;
+    let (samples, info) =
+        read_wav_bytes(Path::new("request body"), &job.wav).map_err(body_error)?;
     if info.duration() > max_seconds {
         return Err(Error::invalid(format!(
             "{:.1} s of audio: at most {max_seconds} s",
@@ -97,9 +98,9 @@ fn run(
     let file = match (job.file, &rig) {
         (None, _) => None,
         // Without a target, the BVH exactly as before.
-        (Some(OutputKind::Bvh), None) => Some(
-            bvh::to_string(&engine::motion_of(db, &generation.frames)?).into_bytes(),
-        ),
+        (Some(OutputKind::Bvh), None) => {
+            Some(bvh::to_string(&engine::motion_of(db, &generation.frames)?).into_bytes())
+        }
         (Some(kind), _) => {
             let motion = engine::motion_of(db, &generation.frames)?;
             let take = TargetMotion::new(&motion, &served.map, rig.clone())?;

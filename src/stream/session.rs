@@ -462,7 +462,12 @@ impl Session {
         let mut frames = match self.decoder.as_mut() {
             Some(decoder) => {
                 let f = decoder.finish()?;
-                format_frames(&self.served, self.settings.frames, self.retarget.as_mut(), &f)?
+                format_frames(
+                    &self.served,
+                    self.settings.frames,
+                    self.retarget.as_mut(),
+                    &f,
+                )?
             }
             None => Vec::new(),
         };
@@ -535,7 +540,12 @@ impl Session {
         let frames = match self.decoder.as_mut() {
             Some(d) => {
                 let f = d.push(&record.choice.codes)?;
-                format_frames(&self.served, self.settings.frames, self.retarget.as_mut(), &f)?
+                format_frames(
+                    &self.served,
+                    self.settings.frames,
+                    self.retarget.as_mut(),
+                    &f,
+                )?
             }
             None => Vec::new(),
         };
