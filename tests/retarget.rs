@@ -403,7 +403,7 @@ fn with_json(glb: &[u8], edit: impl FnOnce(&mut serde_json::Value)) -> Vec<u8> {
     let mut doc: serde_json::Value = serde_json::from_slice(&glb[20..20 + len]).expect("json");
     edit(&mut doc);
     let mut json = serde_json::to_vec(&doc).expect("json");
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let bin = &glb[20 + len..];

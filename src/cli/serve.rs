@@ -139,8 +139,11 @@ fn database_entry(name: &str, value: &str) -> Result<DatabaseEntry> {
     })
 }
 
+/// A custom rig's name and file.
+type RigEntry = (String, PathBuf);
+
 /// `NAME=FILE` of `--rig`.
-fn rig_entry(entry: &str) -> Result<(String, PathBuf)> {
+fn rig_entry(entry: &str) -> Result<RigEntry> {
     let (name, file) = entry
         .split_once('=')
         .filter(|(n, f)| !n.trim().is_empty() && !f.trim().is_empty())
@@ -162,7 +165,7 @@ impl ServeArgs {
     fn merge_file(
         &mut self,
         matches: Option<&ArgMatches>,
-    ) -> Result<(Vec<DatabaseEntry>, Vec<(String, PathBuf)>)> {
+    ) -> Result<(Vec<DatabaseEntry>, Vec<RigEntry>)> {
         let file = match &self.config {
             None => FileConfig::default(),
             Some(path) => {

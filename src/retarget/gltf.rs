@@ -187,10 +187,10 @@ fn animation(b: &mut Builder, anim: &RigAnimation) -> Value {
 
 /// The GLB container: header, JSON chunk (space-padded), BIN chunk (zero-padded).
 fn container(mut json: Vec<u8>, mut bin: Vec<u8>) -> Vec<u8> {
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let total = 12 + 8 + json.len() + 8 + bin.len();

@@ -216,7 +216,7 @@ pub fn amass_arrays(take: &SmplxTake, rig: &Rig) -> Result<Npz> {
 /// `poses` and `trans`, undoing [`amass_arrays`].
 pub fn from_amass(poses: &[f64], trans: &[f64], rig: &Rig) -> Result<Vec<(Vec<Quat>, [f64; 3])>> {
     let per = SMPLX_JOINTS * 3;
-    if poses.len() % per != 0 || trans.len() * SMPLX_JOINTS != poses.len() {
+    if !poses.len().is_multiple_of(per) || trans.len() * SMPLX_JOINTS != poses.len() {
         return Err(Error::invalid(format!(
             "poses of {} numbers and trans of {}: expected N × {per} and N × 3",
             poses.len(),
