@@ -458,9 +458,14 @@ mod tests {
             for k in 0..3 {
                 assert!((p[k] - want[k]).abs() < 1e-9, "{name}: {p:?}");
             }
-            // Bone rolls: the arm's rest rotation is far from the identity.
+            // Bone rolls: rest rotations far from the identity where the bone axis is not the
+            // world's (mixamo's +Y along the arms, ue5's +X up the spine).
+            let rolled = match name {
+                "mixamo" => rig.bones.arms[0].hand,
+                _ => rig.bones.spine[4],
+            };
             assert!(
-                rotations[hand].angle_between(Quat::IDENTITY) > 45.0,
+                rotations[rolled].angle_between(Quat::IDENTITY) > 45.0,
                 "{name}"
             );
         }
