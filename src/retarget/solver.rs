@@ -14,6 +14,8 @@
 //! k/m of its chain, interpolated (slerp) between the source bones around that point, so the
 //! top of every chain, where the arms and head hang, turns exactly as the source's does.
 //! Target joints that play no part (legs, fingers, a `root`) keep their rest rotations.
+//! A rig whose body axes are another quarter-turn of the source's (facing −Z as VRM 0.x models
+//! do, or Z-up) gets every delta turned into its axes first, `F · D · F⁻¹`.
 
 use super::rig::{Arm, BoneMap, Rig, RigSkeleton};
 use crate::motion::canonical::{JointMap, Resolved};
