@@ -1,5 +1,5 @@
-//! The HTTP front end (axum): health, readiness, metrics, `/v1/info`, `POST /v1/generate` and
-//! the WebSocket stream at `/v1/stream` (see `ws`).
+//! The HTTP front end (axum): health, readiness, metrics, `/v1/info`, `POST /v1/generate`,
+//! the WebSocket stream at `/v1/stream` (see `ws`) and the browser page at `/` (see `page`).
 
 use super::convert;
 use super::errors::{http_status, kind_name};
@@ -30,6 +30,7 @@ pub fn router(state: Arc<AppState>) -> Router {
             "/v1/generate",
             post(generate_handler).layer(DefaultBodyLimit::max(body_limit)),
         )
+        .merge(super::page::routes())
         .with_state(state)
 }
 

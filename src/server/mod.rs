@@ -9,6 +9,7 @@
 //! - [`metrics`]: Prometheus metrics.
 //! - [`proto`]: the generated gRPC code.
 //! - [`ws`]: the WebSocket stream and the HTTP API's JSON messages.
+//! - [`page`]: the browser page at `/`, compiled in.
 
 pub mod config;
 pub mod convert;
@@ -18,6 +19,7 @@ pub mod generate;
 pub mod grpc;
 pub mod http;
 pub mod metrics;
+pub mod page;
 pub mod pool;
 pub mod proto;
 pub mod run;

@@ -1,0 +1,134 @@
+"""Streams over gRPC (`qpgesture.v1.GestureService/StreamGestures`): a config, audio chunks and
+words, the end; the responses collected into a Session (header, steps, warnings, end, frames)."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+
+import grpc
+
+from ._proto import gesture_pb2 as pb
+from ._proto import gesture_pb2_grpc as rpc
+from .wav import Wav
+from .words import Word
+
+
+class StreamFailed(Exception):
+    """The server ended the stream with an error: `code` is the gRPC status code's name."""
+
+    def __init__(self, code: str, message: str):
+        super().__init__(f"{code}: {message}")
+        self.code = code
+
+
+@dataclass
+class Session:
+    header: pb.StreamHeader | None = None
+    steps: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)
+    end: pb.StreamEnd | None = None
+    frames: dict[int, list[float]] = field(default_factory=dict)
+
+    def add(self, response: pb.StreamResponse) -> str:
+        """Takes one response; returns its kind (header, step, warning or end)."""
+        kind = response.WhichOneof("event")
+        if kind == "header":
+            self.header = response.header
+        elif kind == "step":
+            self.steps.append(response.step)
+            self._frames(response.step.frames_start, response.step.frames)
+        elif kind == "warning":
+            self.warnings.append(response.warning)
+        elif kind == "end":
+            self.end = response.end
+            self._frames(response.end.frames_start, response.end.frames)
+        return kind or ""
+
+    def _frames(self, start: int, frames) -> None:
+        for i, f in enumerate(frames):
+            self.frames[start + i] = list(f.values)
+
+    def frame_list(self) -> list[list[float]]:
+        """Frames from 0, with none missing."""
+        out = []
+        for i in range(len(self.frames)):
+            if i not in self.frames:
+                raise ValueError(f"frame {i} never came")
+            out.append(self.frames[i])
+        return out
+
+
+def _config(sample_rate: int, channels: int, encoding: str, without_words: bool, options: dict) -> pb.StreamConfig:
+    config = pb.StreamConfig(
+        sample_rate=sample_rate,
+        channels=channels,
+        encoding=pb.AudioEncoding.Value(encoding),
+        frame_format=pb.FRAME_FORMAT_QUATERNIONS,
+        without_words=without_words,
+        database=options.get("database", ""),
+        seed=options.get("seed", 0),
+    )
+    if "controls" in options:
+        config.controls.CopyFrom(options["controls"])
+    if "latency" in options:
+        config.latency.CopyFrom(options["latency"])
+    return config
+
+
+def _requests(config, chunks: Iterable[bytes], words: list[Word], seconds_per_byte: float, realtime: bool):
+    yield pb.StreamRequest(config=config)
+    started, sent, nxt = time.monotonic(), 0, 0
+    for chunk in chunks:
+        end_seconds = (sent + len(chunk)) * seconds_per_byte
+        while nxt < len(words) and words[nxt].start < end_seconds:
+            w = words[nxt]
+            yield pb.StreamRequest(word=pb.WordEvent(text=w.text, start=w.start, end=w.end))
+            nxt += 1
+        if realtime:
+            wait = started + sent * seconds_per_byte - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)
+        yield pb.StreamRequest(audio=pb.AudioChunk(data=chunk))
+        sent += len(chunk)
+    for w in words[nxt:]:
+        yield pb.StreamRequest(word=pb.WordEvent(text=w.text, start=w.start, end=w.end))
+    yield pb.StreamRequest(end=pb.EndOfStream())
+
+
+def stream_pcm(
+    target: str,
+    chunks: Iterable[bytes],
+    *,
+    sample_rate: int,
+    channels: int = 1,
+    encoding: str = "PCM_S16LE",
+    words: list[Word] | None = None,
+    realtime: bool = False,
+    **options,
+) -> Iterator[pb.StreamResponse]:
+    """Streams PCM chunks (and words, each sent just before the first chunk reaching its start)
+    to `target` (`host:port` of the gRPC server); yields the server's responses. `options`:
+    database, seed, controls (pb.Controls), latency (pb.LatencySettings)."""
+    words = list(words or [])
+    width = 2 if encoding == "PCM_S16LE" else 4
+    config = _config(sample_rate, channels, encoding, not words, options)
+    requests = _requests(config, chunks, words, 1 / (sample_rate * channels * width), realtime)
+    with grpc.insecure_channel(target) as channel:
+        stub = rpc.GestureServiceStub(channel)
+        try:
+            yield from stub.StreamGestures(requests)
+        except grpc.RpcError as e:
+            raise StreamFailed(e.code().name, e.details() or "") from None
+
+
+def stream_wav(target: str, wav: Wav, *, words=None, realtime=False, chunk_seconds=0.1, **options):
+    """Streams a WAV (see read_wav) in chunks of `chunk_seconds`, paced at real time or as fast
+    as the server takes them."""
+    step = max(1, round(wav.sample_rate * chunk_seconds)) * wav.bytes_per_frame
+    chunks = (wav.data[i : i + step] for i in range(0, len(wav.data), step))
+    return stream_pcm(
+        target, chunks, sample_rate=wav.sample_rate, channels=wav.channels, encoding=wav.encoding,
+        words=words, realtime=realtime, **options,
+    )
