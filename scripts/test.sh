@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The project's test command: sets up what is missing (idempotent), then runs the Rust tests and
-# the models/ Python tests.
+# The project's test command: sets up what is missing (idempotent), then runs the Rust tests,
+# the models/ Python tests, and the clients' and the page's tests (scripts/test_clients.sh:
+# the Python and JavaScript clients against a real server, the page in headless Chromium).
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$repo"
@@ -12,3 +13,7 @@ echo
 echo "==> pytest (models/, bench/)"
 models/.venv/bin/python -m pytest -q bench
 cd models && .venv/bin/python -m pytest -q
+cd "$repo"
+echo
+echo "==> clients and the page (scripts/test_clients.sh)"
+bash scripts/test_clients.sh

@@ -157,7 +157,8 @@ function onStep(step, run) {
   const compute = step.timings ? (Number(step.timings.matchUs) + Number(step.timings.textUs) + Number(step.timings.decodeUs)) / 1000 : null;
   const chip = document.createElement('span');
   chip.className = `chip ${(step.modality ?? '').replace('_second', '')}${step.modality?.endsWith('_second') ? ' second' : ''}`;
-  chip.textContent = step.modality;
+  chip.textContent = modalityLabel(step.modality);
+  chip.title = step.modality;
   const winner = document.createElement('span');
   winner.append(chip);
   li.append(cell(String(step.index)), cell(step.codes.join(' '), 'codes'), winner, cell(compute === null ? '—' : `${compute.toFixed(1)} ms`, 'ms'));
@@ -173,7 +174,7 @@ function onStep(step, run) {
   const w = document.createElement('span');
   w.className = 'chip';
   w.style.background = modalityColour(step.modality);
-  w.textContent = step.modality;
+  w.textContent = modalityLabel(step.modality);
   $('winner').append(w);
   if (step.context) {
     $('words-now').textContent = `“${step.context}”`;
@@ -181,6 +182,9 @@ function onStep(step, run) {
   }
   timeline.steps.push(step);
 }
+
+/** `audio_second` as "audio 2nd" (the second-best candidate of that modality won). */
+const modalityLabel = (m = '') => m.replace('_second', ' 2nd');
 
 function cell(text, cls) {
   const span = document.createElement('span');

@@ -79,9 +79,10 @@ export class Timeline {
       g.fillStyle = word.matched ? '#ffd9b0' : '#c3c9dd';
       g.fillText(word.text, x(word.start) + 2, rows.words[0] + 15, Math.max(8, x(word.end) - x(word.start) + 30));
     }
-    // Latency, 0 to 2 s.
+    // Latency, from 0 to at least 2 s (more when it is higher).
     const [ly, lh] = rows.latency;
-    const yOf = (s) => ly + lh - Math.min(1, s / 2) * lh;
+    const top = Math.max(2, ...this.latencies.filter((p) => p.at >= start).map((p) => Math.ceil(p.seconds)));
+    const yOf = (s) => ly + lh - Math.min(1, s / top) * lh;
     g.strokeStyle = 'rgba(94,224,192,0.25)';
     g.setLineDash([3, 4]);
     g.beginPath();

@@ -21,7 +21,7 @@ describe('the JavaScript client against a server', { skip: why ?? false, timeout
   let work;
   before(async () => {
     work = mkdtempSync(join(tmpdir(), 'qpgesture-js-'));
-    take = makeTake(work, 6);
+    take = makeTake(work, 8);
     server = await startServer();
   });
   after(async () => {

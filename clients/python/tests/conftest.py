@@ -67,13 +67,13 @@ def server(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def take(tmp_path_factory):
-    """A 6-second synthetic-speaker take (seed 11, not in the default database): WAV + words."""
+    """An 8-second synthetic-speaker take (seed 11, not in the default database): WAV + words."""
     why = _missing()
     if why:
         pytest.skip(why)
     out = tmp_path_factory.mktemp("take")
     subprocess.run(
-        [str(BINARY), "synth-corpus", "--out", str(out), "--minutes", "0.1", "--take-seconds", "6", "--seed", "11"],
+        [str(BINARY), "synth-corpus", "--out", str(out), "--minutes", "0.14", "--take-seconds", "8", "--seed", "11"],
         cwd=REPO, check=True, capture_output=True,
     )
     wav = next(out.glob("*.wav"))
