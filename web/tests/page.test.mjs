@@ -5,7 +5,8 @@ import { after, before, describe, test } from 'node:test';
 import assert from 'node:assert/strict';
 import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
-import { basename, join } from 'node:path';
+import { basename, dirname, join } from 'node:path';
+import { fileURLToPath } from 'node:url';
 import { GestureStream } from '../../clients/js/src/index.js';
 import { SHOTS, dropFiles, handTravel, launch, makeTake, missing, openPage, startServer } from './harness.mjs';
 
@@ -134,6 +135,29 @@ describe('the page', { skip: why ?? false, timeout: 600000 }, () => {
     assert.equal(await page.textContent('#status'), 'error');
     await page.screenshot({ path: join(SHOTS, 'page-full-server.png') });
     for (const s of holders) s.close();
+  });
+
+  test('a dropped VRM is driven through the vrm target and its hands move', async () => {
+    const { page, problems } = await openPage(browser.context, server.url);
+    const vrm = join(dirname(fileURLToPath(import.meta.url)), 'fixtures', 'test-avatar.vrm');
+    await dropFiles(page, '#avatar-drop', [fileOf(vrm, 'model/gltf-binary')]);
+    await page.waitForFunction(() => window.qpgesture.state.avatar, null, { timeout: 20000 });
+    assert.match(await page.textContent('#avatar-name'), /test-avatar\.vrm \(VRM, target "vrm"\)/);
+    const rest = await page.evaluate(() => window.qpgesture.hands());
+    assert.ok(rest.rightHand && rest.leftHand, `the VRM's hands: ${JSON.stringify(rest)}`);
+    await dropFiles(page, '#file-drop', [fileOf(take.wav, 'audio/wav')]);
+    await page.click('#play');
+    await page.waitForFunction(() => window.qpgesture.state.framesShown > 90, null, { timeout: 30000 });
+    const header = await page.evaluate(() => window.qpgesture.state.session.header);
+    assert.ok(header.joints.some((j) => j.name === 'rightHand'), 'the stream is not on the vrm rig');
+    const bound = await page.evaluate(() => window.qpgesture.state.avatar.joints.filter(Boolean).length);
+    assert.ok(bound >= 15, `only ${bound} of the stream's joints found a bone of the VRM`);
+    const travel = await handTravel(page, 1500);
+    assert.ok(Object.values(travel).some((m) => m > 0.02), `the VRM's hands did not move: ${JSON.stringify(travel)}`);
+    assert.equal(await page.evaluate(() => window.qpgesture.state.character.root.visible), false);
+    await page.screenshot({ path: join(SHOTS, 'page-vrm.png') });
+    await waitEnd(page);
+    assert.deepEqual(problems, []);
   });
 });
 
