@@ -46,16 +46,16 @@ export class Avatar {
   }
 
   /** The retarget target the server is asked for: `vrm` for a VRM; for a GLB, by its bone
-   * names, `mixamo` (mixamorig:*) or `ue5` (pelvis, spine_01, …), else a `custom` rig the server
-   * was started with (`--rig NAME=FILE`) whose bones it has (`rigs` from GET /v1/info). */
-  targetFor(rigs = []) {
+   * names, `mixamo` (mixamorig:*) or `ue5` (pelvis, spine_01, …), else a custom rig the server
+   * was started with (`--rig NAME=FILE`) named as the file (`targets` from GET /v1/info). */
+  targetFor(targets = []) {
     if (this.vrm) return 'vrm';
     const has = (name) => this.nodes.has(THREE.PropertyBinding.sanitizeNodeName(name));
     if (has('mixamorig:Hips')) return 'mixamo';
     if (has('pelvis') && has('spine_01')) return 'ue5';
-    const rig = rigs.find((r) => (r.bones ?? []).length && r.bones.every(has));
-    if (rig) return rig.name;
-    throw new Error(`${this.fileName}: its bones are neither Mixamo's nor UE5's, and the server has no custom rig for them (start it with --rig NAME=${this.fileName})`);
+    const stem = this.fileName.replace(/\.[^.]*$/, '');
+    if (targets.includes(stem)) return stem;
+    throw new Error(`its bones are neither Mixamo's nor UE5's, and the server has no rig named "${stem}" (start it with --rig ${stem}=${this.fileName})`);
   }
 
   /** Maps the stream's joints (its header) onto this avatar's bones; returns how many matched. */

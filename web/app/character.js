@@ -24,6 +24,8 @@ function partOf(name) {
   if (/forearm|lowerarm|elbow/.test(n)) return ['limb', 0.036, 'skin'];
   if (/shoulder|clavicle|collar/.test(n)) return ['limb', 0.052, 'shirt'];
   if (/arm/.test(n)) return ['limb', 0.044, 'shirt'];
+  if (/leg|thigh|knee|calf|shin/.test(n)) return ['limb', 0.065, 'pants'];
+  if (/foot|toe|ball/.test(n)) return ['limb', 0.045, 'shoes'];
   if (/hips|pelvis|root/.test(n)) return ['torso', 0.13, 'shirt'];
   if (/spine|chest|torso|back/.test(n)) return ['torso', 0.135, 'shirt'];
   return ['limb', 0.035, 'shirt'];
@@ -201,9 +203,14 @@ export class Character {
     this.root.updateMatrixWorld(true);
     if (this.torsoChain.length >= 2) this.root.add(torso(this.torsoChain, this.bones));
     const box = new THREE.Box3().setFromObject(this.root);
-    const hipsHeight = Math.max(0.85, 0.95 - box.min.y);
-    this.root.position.y = hipsHeight;
-    this.root.add(legs(hipsHeight));
+    if (header.joints.some((j) => /leg|thigh|knee|foot|calf/i.test(j.name))) {
+      // Its own legs: stand on the lowest point.
+      this.root.position.y = -box.min.y;
+    } else {
+      const hipsHeight = Math.max(0.85, 0.95 - box.min.y);
+      this.root.position.y = hipsHeight;
+      this.root.add(legs(hipsHeight));
+    }
     this.rest = this.bones.map((b) => b.quaternion.clone());
   }
 

@@ -80,7 +80,7 @@ function showCharacter(header) {
 async function loadAvatar(file) {
   try {
     const avatar = await Avatar.load(file.name, await file.arrayBuffer());
-    const target = avatar.targetFor(state.info?.rigs ?? []);
+    const target = avatar.targetFor(state.info?.targets ?? []);
     if (state.avatar) {
       stage.scene.remove(state.avatar.root);
       state.avatar.dispose();
@@ -230,7 +230,7 @@ async function readStream(stream, run) {
 
 function streamConfig(source) {
   const config = { ...settingsConfig(), ...source, frameFormat: 'FRAME_FORMAT_QUATERNIONS' };
-  if (state.avatar) config.target = state.avatar.targetFor(state.info?.rigs ?? []);
+  if (state.avatar) config.target = state.avatar.targetFor(state.info?.targets ?? []);
   return config;
 }
 
