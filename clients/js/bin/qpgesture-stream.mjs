@@ -2,7 +2,7 @@
 // Streams a WAV (and optionally its transcript) to a qpgesture server over the WebSocket and
 // writes the gestures as a BVH file. Node 20 needs --experimental-websocket; Node 22 does not.
 //   qpgesture-stream --wav speech.wav [--words speech.TextGrid] [--server http://localhost:8080]
-//                    [--database NAME] [--seed N] [--realtime] --out gestures.bvh
+//                    [--database NAME] [--seed N] [--target RIG] [--realtime] --out gestures.bvh
 import { readFileSync, writeFileSync } from 'node:fs';
 import { parseArgs } from 'node:util';
 import { GestureStream, Session, feedWav, parseTranscript, parseWav, toBvh, wavConfig } from '../src/index.js';
@@ -14,13 +14,14 @@ const { values } = parseArgs({
     server: { type: 'string', default: 'http://localhost:8080' },
     database: { type: 'string', default: '' },
     seed: { type: 'string', default: '0' },
+    target: { type: 'string', default: '' },
     realtime: { type: 'boolean', default: false },
     out: { type: 'string' },
     help: { type: 'boolean', short: 'h', default: false },
   },
 });
 if (values.help || !values.wav || !values.out) {
-  console.error('usage: qpgesture-stream --wav FILE [--words FILE] [--server URL] [--database NAME] [--seed N] [--realtime] --out FILE.bvh');
+  console.error('usage: qpgesture-stream --wav FILE [--words FILE] [--server URL] [--database NAME] [--seed N] [--target RIG] [--realtime] --out FILE.bvh');
   process.exit(values.help ? 0 : 2);
 }
 
@@ -31,6 +32,7 @@ try {
     ...wavConfig(wav),
     database: values.database,
     seed: values.seed,
+    target: values.target,
     frameFormat: 'FRAME_FORMAT_QUATERNIONS',
     withoutWords: words.length === 0,
   };

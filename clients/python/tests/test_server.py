@@ -48,6 +48,14 @@ def test_the_cli_writes_bvh_and_glb(server, take, tmp_path):
         assert read_words(words_path)
 
 
+def test_a_target_rig_names_the_frames_joints(server, take, tmp_path):
+    wav_path, _ = take
+    assert main(["--wav", str(wav_path), "--server", server["grpc"], "--target", "vrm", "--out", str(tmp_path / "v.glb"), "--quiet"]) == 0
+    names, frames = read_glb_animation((tmp_path / "v.glb").read_bytes())
+    assert {"hips", "leftHand", "rightHand"} <= set(names)
+    assert len(frames) == round(read_wav(wav_path).seconds * 60)
+
+
 def test_errors_end_the_stream_with_the_servers_code(server, take, capsys):
     wav_path, _ = take
     assert main(["--wav", str(wav_path), "--server", server["grpc"], "--database", "nope", "--out", "/tmp/x.bvh"]) == 1

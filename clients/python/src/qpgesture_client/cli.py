@@ -25,6 +25,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--server", default="localhost:50051", help="the gRPC server [localhost:50051]")
     p.add_argument("--database", default="", help="a database by name [the server's default]")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--target", default="", help="retarget to a rig: vrm, mixamo, ue5, smplx or one the server has")
     p.add_argument("--realtime", action="store_true", help="pace the WAV at real time")
     p.add_argument("--out", type=Path, required=True, help="OUT.bvh or OUT.glb")
     p.add_argument("--quiet", action="store_true", help="no line per step")
@@ -56,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.out.suffix.lower() not in (".bvh", ".glb"):
         print(f"qpgesture-client: {args.out}: the output must end in .bvh or .glb", file=sys.stderr)
         return 2
-    options = {"database": args.database, "seed": args.seed}
+    options = {"database": args.database, "seed": args.seed, "target": args.target}
     try:
         if args.wav:
             words = read_words(args.words) if args.words else []

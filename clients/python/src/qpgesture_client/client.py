@@ -69,6 +69,7 @@ def _config(sample_rate: int, channels: int, encoding: str, without_words: bool,
         without_words=without_words,
         database=options.get("database", ""),
         seed=options.get("seed", 0),
+        target=options.get("target", ""),
     )
     if "controls" in options:
         config.controls.CopyFrom(options["controls"])
@@ -110,7 +111,8 @@ def stream_pcm(
 ) -> Iterator[pb.StreamResponse]:
     """Streams PCM chunks (and words, each sent just before the first chunk reaching its start)
     to `target` (`host:port` of the gRPC server); yields the server's responses. `options`:
-    database, seed, controls (pb.Controls), latency (pb.LatencySettings)."""
+    database, seed, target (the rig to retarget to: vrm, mixamo, ue5, smplx or a custom rig),
+    controls (pb.Controls), latency (pb.LatencySettings)."""
     words = list(words or [])
     width = 2 if encoding == "PCM_S16LE" else 4
     config = _config(sample_rate, channels, encoding, not words, options)
