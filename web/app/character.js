@@ -5,14 +5,14 @@
 import * as THREE from 'three';
 import { parseSkeletonBvh } from 'qpgesture-client';
 
-const material = (color, extra = {}) => new THREE.MeshPhysicalMaterial({ color, roughness: 0.6, metalness: 0, ...extra });
+const material = (color, extra = {}) => new THREE.MeshStandardMaterial({ color, roughness: 0.6, metalness: 0, ...extra });
 const MATERIALS = {
-  skin: material(0xe0ac8a, { roughness: 0.5, sheen: 0.4, sheenColor: new THREE.Color(0xffc9a8) }),
-  shirt: material(0x3d6fd8, { roughness: 0.75, sheen: 0.6, sheenColor: new THREE.Color(0x9fb8ff) }),
+  skin: material(0xe0ac8a, { roughness: 0.55 }),
+  shirt: material(0x3d6fd8, { roughness: 0.8 }),
   pants: material(0x2b2f3f, { roughness: 0.85 }),
-  shoes: material(0x15171f, { roughness: 0.4, clearcoat: 0.6 }),
+  shoes: material(0x15171f, { roughness: 0.35 }),
   hair: material(0x2a1d17, { roughness: 0.7 }),
-  eyes: material(0x1a1a22, { roughness: 0.15, clearcoat: 1 }),
+  eyes: material(0x1a1a22, { roughness: 0.1 }),
 };
 
 /** What a joint's segment looks like, by its name: [part, radius in metres, material]. */

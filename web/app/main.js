@@ -471,6 +471,8 @@ window.qpgesture = {
     return state.character?.positions(state.character.names.filter((n) => /hand$/i.test(n))) ?? {};
   },
   latencyMs: () => (state.latencies.length ? state.latencies.at(-1) * 1000 : null),
+  /** How long a frame takes to render (a moving average) and at what pixel ratio. */
+  rendering: () => ({ ms: stage.stats.renderMs, pixelRatio: stage.renderer.getPixelRatio() }),
 };
 
 (async () => {

@@ -3,8 +3,9 @@ import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 
 export function createStage(container) {
-  const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
-  renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
+  const renderer = new THREE.WebGLRenderer({ antialias: true });
+  const maxRatio = Math.min(window.devicePixelRatio, 2);
+  renderer.setPixelRatio(maxRatio);
   renderer.outputColorSpace = THREE.SRGBColorSpace;
   renderer.toneMapping = THREE.ACESFilmicToneMapping;
   renderer.toneMappingExposure = 1.05;
@@ -29,7 +30,7 @@ export function createStage(container) {
   const key = new THREE.DirectionalLight(0xfff1e0, 2.4);
   key.position.set(2.2, 4.0, 3.0);
   key.castShadow = true;
-  key.shadow.mapSize.set(2048, 2048);
+  key.shadow.mapSize.set(1024, 1024);
   key.shadow.camera.left = -2;
   key.shadow.camera.right = 2;
   key.shadow.camera.top = 3;
@@ -62,15 +63,31 @@ export function createStage(container) {
   new ResizeObserver(resize).observe(container);
   resize();
 
-  /** Runs `update(seconds)` and renders, every animation frame. */
+  /**
+   * Runs `update(seconds)` and renders, at most 60 times a second and never more than half the
+   * time: where rendering is slow (software WebGL), the page's thread stays free for the stream's
+   * messages and the audio it sends, which would otherwise queue behind the frames.
+   */
+  const stats = { renderMs: 0 };
   const run = (update) => {
     const timer = new THREE.Timer();
+    let next = 0;
+    let cost = 0;
     renderer.setAnimationLoop((time) => {
+      if (time < next) return;
+      const started = performance.now();
       timer.update(time);
       update(timer.getDelta());
       controls.update();
       renderer.render(scene, camera);
+      cost = 0.8 * cost + 0.2 * (performance.now() - started);
+      stats.renderMs = cost;
+      next = time + Math.max(16, 2 * cost) - 2;
+      // Slower than 50 ms a frame: fewer pixels (down to a quarter), until it is fast again.
+      const ratio = renderer.getPixelRatio();
+      if (cost > 50 && ratio > 0.5) renderer.setPixelRatio(Math.max(0.5, ratio * 0.75));
+      else if (cost < 25 && ratio < maxRatio) renderer.setPixelRatio(Math.min(maxRatio, ratio / 0.75));
     });
   };
-  return { renderer, scene, camera, controls, run };
+  return { renderer, scene, camera, controls, run, stats };
 }

@@ -62,10 +62,10 @@ describe('the page', { skip: why ?? false, timeout: 600000 }, () => {
     await page.waitForFunction(() => !document.querySelector('#play').disabled);
     assert.match(await page.textContent('#file-chosen'), /\d+ words/);
     await page.click('#play');
-    await page.waitForFunction(() => window.qpgesture.state.framesShown > 90, null, { timeout: 30000 });
+    await page.waitForFunction(() => window.qpgesture.state.framesShown > 240, null, { timeout: 30000 });
+    await page.screenshot({ path: join(SHOTS, 'page-recording.png') });
     const travel = await handTravel(page, 1500);
     assert.ok(Object.values(travel).some((m) => m > 0.02), `the hands did not move: ${JSON.stringify(travel)}`);
-    await page.screenshot({ path: join(SHOTS, 'page-recording.png') });
     await waitEnd(page);
     const result = await page.evaluate(() => {
       const s = window.qpgesture.state.session;
