@@ -99,7 +99,7 @@ def _requests(config, chunks: Iterable[bytes], words: list[Word], seconds_per_by
 
 
 def stream_pcm(
-    target: str,
+    server: str,
     chunks: Iterable[bytes],
     *,
     sample_rate: int,
@@ -110,14 +110,14 @@ def stream_pcm(
     **options,
 ) -> Iterator[pb.StreamResponse]:
     """Streams PCM chunks (and words, each sent just before the first chunk reaching its start)
-    to `target` (`host:port` of the gRPC server); yields the server's responses. `options`:
+    to `server` (`host:port` of the gRPC server); yields the server's responses. `options`:
     database, seed, target (the rig to retarget to: vrm, mixamo, ue5, smplx or a custom rig),
     controls (pb.Controls), latency (pb.LatencySettings)."""
     words = list(words or [])
     width = 2 if encoding == "PCM_S16LE" else 4
     config = _config(sample_rate, channels, encoding, not words, options)
     requests = _requests(config, chunks, words, 1 / (sample_rate * channels * width), realtime)
-    with grpc.insecure_channel(target) as channel:
+    with grpc.insecure_channel(server) as channel:
         stub = rpc.GestureServiceStub(channel)
         try:
             yield from stub.StreamGestures(requests)
@@ -125,12 +125,12 @@ def stream_pcm(
             raise StreamFailed(e.code().name, e.details() or "") from None
 
 
-def stream_wav(target: str, wav: Wav, *, words=None, realtime=False, chunk_seconds=0.1, **options):
+def stream_wav(server: str, wav: Wav, *, words=None, realtime=False, chunk_seconds=0.1, **options):
     """Streams a WAV (see read_wav) in chunks of `chunk_seconds`, paced at real time or as fast
     as the server takes them."""
     step = max(1, round(wav.sample_rate * chunk_seconds)) * wav.bytes_per_frame
     chunks = (wav.data[i : i + step] for i in range(0, len(wav.data), step))
     return stream_pcm(
-        target, chunks, sample_rate=wav.sample_rate, channels=wav.channels, encoding=wav.encoding,
+        server, chunks, sample_rate=wav.sample_rate, channels=wav.channels, encoding=wav.encoding,
         words=words, realtime=realtime, **options,
     )
