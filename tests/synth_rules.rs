@@ -372,6 +372,88 @@ fn check_phases(takes: &[Take]) {
     }
 }
 
+/// Both hands gesture together: in most beats the other arm follows the dominant one (it is
+/// listed in the event and its wrist travels at least 2 cm during the stroke), and the dominant
+/// wrist always travels.
+#[test]
+fn both_hands_move_in_most_beats() {
+    for c in both() {
+        let (beats, both_hands) = check_beat_hands(&takes(c));
+        assert!(
+            both_hands * 10 >= beats * 6,
+            "{both_hands} of {beats} beats with both hands"
+        );
+    }
+}
+
+/// Returns the numbers of beats and of beats in which both wrists travel.
+fn check_beat_hands(takes: &[Take]) -> (usize, usize) {
+    let (mut beats, mut both_hands) = (0, 0);
+    for t in takes {
+        let world = world_rotations(&t.motion);
+        let wrist = |name: &str| {
+            let j = t.motion.skeleton.find(name).expect("hand");
+            joint_positions(&t.motion, &world, j)
+        };
+        let (right, left) = (wrist("RightHand"), wrist("LeftHand"));
+        for e in events(t).iter().filter(|e| e["kind"] == "beat") {
+            beats += 1;
+            let (a, b) = span(&e["phases"]["stroke"]);
+            let (fa, fb) = ((a * 60.0).round() as usize, (b * 60.0).round() as usize);
+            let fb = fb.min(right.len() - 1);
+            let travel = |p: &[[f64; 3]]| {
+                (fa..=fb)
+                    .map(|k| dist(p[k], p[fa]))
+                    .fold(0.0, f64::max)
+            };
+            let (tr, tl) = (travel(&right), travel(&left));
+            let limbs: Vec<&str> = e["limbs"]
+                .as_array()
+                .expect("limbs")
+                .iter()
+                .filter_map(|l| l.as_str())
+                .collect();
+            let dominant = if limbs[0] == "left" { tl } else { tr };
+            assert!(
+                dominant >= 2.0,
+                "{}: beat on {} moves the dominant wrist {dominant} cm",
+                t.name,
+                e["word"]
+            );
+            both_hands += usize::from(limbs.len() == 2 && tr.min(tl) >= 2.0);
+        }
+    }
+    (beats, both_hands)
+}
+
+/// The speaker is lively like a real one (by the measures of `scripts/liveliness.py`, on the
+/// evaluation's positions at 15 fps): wrist speed 35–65 cm/s on average, each wrist idle
+/// (under 5 cm/s) less than 15 % of the time, both hands moving in at least 60 % of the time
+/// either does, the head moving at least 4 cm/s, and the wrists never more than 10 cm above the
+/// Head joint.
+#[test]
+fn takes_are_lively_and_hands_stay_in_gesture_space() {
+    for c in both() {
+        for t in takes(c) {
+            check_liveliness(&t);
+        }
+    }
+}
+
+fn check_liveliness(t: &Take) -> Liveliness {
+    let l = liveliness(&t.motion);
+    assert!(
+        (35.0..=65.0).contains(&l.wrist_speed_mean),
+        "{}: {l:?}",
+        t.name
+    );
+    assert!(l.idle[0] < 0.15 && l.idle[1] < 0.15, "{}: {l:?}", t.name);
+    assert!(l.both_hands >= 0.6, "{}: {l:?}", t.name);
+    assert!(l.head_speed >= 4.0, "{}: {l:?}", t.name);
+    assert!(l.wrist_above_head <= 10.0, "{}: {l:?}", t.name);
+    l
+}
+
 /// All the checks on a corpus of any size, with the measured margins printed:
 /// `QPGESTURE_SYNTH_CORPUS=DIR cargo test --release --test synth_rules -- --ignored --nocapture`.
 #[test]
@@ -400,6 +482,23 @@ fn rules_hold_on_the_corpus_in_env() {
     let jump = check_no_jumps(&takes);
     check_phases(&takes);
     check_torso(&takes);
+    let (beat_count, both_hands) = check_beat_hands(&takes);
+    let lively: Vec<Liveliness> = takes.iter().map(check_liveliness).collect();
+    let mean = |f: fn(&Liveliness) -> f64| lively.iter().map(f).sum::<f64>() / lively.len() as f64;
+    println!(
+        "both hands in {both_hands} of {beat_count} beats; per take on average: wrist speed \
+         {:.1} cm/s, idle {:.1} % / {:.1} %, both hands {:.1} %, head {:.1} cm/s; highest wrist \
+         {:.1} cm above the head",
+        mean(|l| l.wrist_speed_mean),
+        100.0 * mean(|l| l.idle[0]),
+        100.0 * mean(|l| l.idle[1]),
+        100.0 * mean(|l| l.both_hands),
+        mean(|l| l.head_speed),
+        lively
+            .iter()
+            .map(|l| l.wrist_above_head)
+            .fold(f64::NEG_INFINITY, f64::max)
+    );
     println!(
         "{} takes, {words} words (worst start {:.1} ms, end {:.1} ms), {long} pauses > 0.5 s, \
          {kw} keyword gestures ({skipped} skipped), {beats} beats (worst peak {:.1} ms from the \

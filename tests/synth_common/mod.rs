@@ -136,6 +136,19 @@ pub fn world_rotations(m: &Motion) -> Vec<Vec<Quat>> {
 
 /// World position (cm) of joint `j`'s end site (or of the joint itself without one), per frame.
 pub fn end_positions(m: &Motion, world: &[Vec<Quat>], j: usize) -> Vec<[f64; 3]> {
+    let tip = m.skeleton.joints[j].end_site.unwrap_or([0.0; 3]);
+    joint_positions(m, world, j)
+        .into_iter()
+        .zip(world)
+        .map(|(p, w)| {
+            let d = w[j].rotate(tip);
+            [p[0] + d[0], p[1] + d[1], p[2] + d[2]]
+        })
+        .collect()
+}
+
+/// World position (cm) of joint `j` itself, per frame.
+pub fn joint_positions(m: &Motion, world: &[Vec<Quat>], j: usize) -> Vec<[f64; 3]> {
     let chain: Vec<usize> = {
         let mut c = vec![j];
         while let Some(p) = m.skeleton.joints[*c.last().expect("chain")].parent {
@@ -159,11 +172,13 @@ pub fn end_positions(m: &Motion, world: &[Vec<Quat>], j: usize) -> Vec<[f64; 3]>
                 let d = r.rotate(off);
                 pos = [pos[0] + d[0], pos[1] + d[1], pos[2] + d[2]];
             }
-            let tip = m.skeleton.joints[j].end_site.unwrap_or([0.0; 3]);
-            let d = w[j].rotate(tip);
-            [pos[0] + d[0], pos[1] + d[1], pos[2] + d[2]]
+            pos
         })
         .collect()
+}
+
+pub fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
 }
 
 /// Frame RMS over `hop`-sample frames.
@@ -193,4 +208,58 @@ pub fn span(v: &Value) -> (f64, f64) {
         v[0].as_f64().expect("span start"),
         v[1].as_f64().expect("span end"),
     )
+}
+
+/// Liveliness of a take, on the evaluation's positions at 15 fps (as `scripts/liveliness.py`
+/// measures them): wrist speeds, idle shares, both-hands share, head speed, the highest wrist
+/// relative to the Head joint.
+#[derive(Debug, Clone, Copy)]
+pub struct Liveliness {
+    pub wrist_speed_mean: f64,
+    /// Right, left: the share of frame steps a wrist moves under 5 cm/s.
+    pub idle: [f64; 2],
+    /// Of the steps either wrist moves (≥ 5 cm/s), the share both do.
+    pub both_hands: f64,
+    pub head_speed: f64,
+    pub wrist_above_head: f64,
+}
+
+pub const LIVELINESS_FPS: f64 = 15.0;
+const HEAD: usize = 6;
+const WRISTS: [usize; 2] = [10, 14];
+
+pub fn liveliness(m: &Motion) -> Liveliness {
+    let e = qpgesture::eval::positions(m, LIVELINESS_FPS).expect("eval positions");
+    let p = &e.positions;
+    let speed = |j: usize| -> Vec<f64> {
+        p.windows(2)
+            .map(|w| {
+                (0..3)
+                    .map(|i| (w[1][j][i] - w[0][j][i]).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+                    * LIVELINESS_FPS
+            })
+            .collect()
+    };
+    let (r, l) = (speed(WRISTS[0]), speed(WRISTS[1]));
+    let n = r.len() as f64;
+    let idle = |v: &[f64]| v.iter().filter(|s| **s < 5.0).count() as f64 / n;
+    let either = r.iter().zip(&l).filter(|(a, b)| **a >= 5.0 || **b >= 5.0);
+    let (mut any, mut both) = (0usize, 0usize);
+    for (a, b) in either {
+        any += 1;
+        both += usize::from(*a >= 5.0 && *b >= 5.0);
+    }
+    let above = p
+        .iter()
+        .map(|f| (f[WRISTS[0]][1] - f[HEAD][1]).max(f[WRISTS[1]][1] - f[HEAD][1]))
+        .fold(f64::NEG_INFINITY, f64::max);
+    Liveliness {
+        wrist_speed_mean: r.iter().chain(&l).sum::<f64>() / (2.0 * n),
+        idle: [idle(&r), idle(&l)],
+        both_hands: both as f64 / any.max(1) as f64,
+        head_speed: speed(HEAD).iter().sum::<f64>() / n,
+        wrist_above_head: above,
+    }
 }

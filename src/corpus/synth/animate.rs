@@ -1,8 +1,9 @@
 //! Frames from the plan: at 60 fps, each joint's Euler angles are its limb track's pose plus the
-//! idle offsets, converted to rotations in the skeleton's X Y Z channel order.
+//! idle offsets and the head beats, converted to rotations in the skeleton's X Y Z channel order.
 
 use super::idle::Idle;
 use super::schedule::Plan;
+use super::secondary::HeadBeats;
 use super::skeleton::{self, *};
 use crate::motion::{EulerOrder, Motion, Pose, Quat};
 
@@ -32,8 +33,14 @@ pub fn frame_count(duration: f64) -> usize {
 }
 
 /// All joints' Euler angles (degrees, X Y Z) at time `t`.
-pub fn angles_at(plan: &Plan, idle: &Idle, t: f64) -> [[f64; 3]; JOINT_COUNT] {
+pub fn angles_at(
+    plan: &Plan,
+    idle: &Idle,
+    head_beats: &HeadBeats,
+    t: f64,
+) -> [[f64; 3]; JOINT_COUNT] {
     let mut a = idle.offsets(t);
+    head_beats.add_to(t, &mut a);
     for (track, joints) in plan.tracks.iter().zip(LIMB_JOINTS) {
         let pose = track.pose_at(t);
         for (slot, joint) in joints.iter().enumerate() {
@@ -47,12 +54,12 @@ pub fn angles_at(plan: &Plan, idle: &Idle, t: f64) -> [[f64; 3]; JOINT_COUNT] {
     a
 }
 
-pub fn render(plan: &Plan, idle: &Idle, duration: f64) -> Motion {
+pub fn render(plan: &Plan, idle: &Idle, head_beats: &HeadBeats, duration: f64) -> Motion {
     let skeleton = skeleton::skeleton();
     let translations: Vec<[f64; 3]> = skeleton.joints.iter().map(|j| j.offset).collect();
     let frames = (0..frame_count(duration))
         .map(|k| {
-            let a = angles_at(plan, idle, k as f64 / FPS);
+            let a = angles_at(plan, idle, head_beats, k as f64 / FPS);
             Pose {
                 translations: translations.clone(),
                 rotations: a

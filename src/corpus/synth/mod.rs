@@ -5,7 +5,8 @@
 //! `docs/SYNTHETIC_SPEAKER.md` states every rule; `NAME.rules.json` records every event the
 //! rules produced in a take. The pipeline for a take: [`grammar`] sentences → [`speech`]
 //! (espeak-ng word by word, [`envelope`] trimming and stress peaks, `corpus::resample` to 16 kHz) →
-//! [`schedule`] (the rules) → [`track`] and [`idle`] → [`animate`] (60 fps frames) → files
+//! [`schedule`] (the rules) → [`track`], [`idle`] and [`secondary`] → [`animate`] (60 fps frames) →
+//! files
 //! ([`take`], [`rules`]); [`corpus`] runs takes in parallel and writes `corpus.json`.
 
 pub mod animate;
@@ -19,6 +20,7 @@ pub mod phonemes;
 pub mod poses;
 pub mod rules;
 pub mod schedule;
+pub mod secondary;
 pub mod skeleton;
 pub mod speech;
 pub mod style;

@@ -11,24 +11,55 @@ use super::lexicon::GestureKind;
 pub type Angles = [f64; 3];
 pub type LimbPose = [Angles; 4];
 
-/// Arms hanging, elbows slightly bent, palms towards the thighs.
+/// Relaxed rest: upper arms hanging beside the torso, elbows bent 60°, the hands in front of the
+/// lower belly (elbow at (−21, 30, −3), wrist at (−20, 18, 20) cm).
 pub const ARM_REST: LimbPose = [
     [0.0, 0.0, 0.0],
-    [-8.0, 0.0, 80.0],
-    [0.0, 15.0, 0.0],
-    [0.0; 3],
+    [-2.0, 8.0, 84.0],
+    [0.0, 60.0, 0.0],
+    [0.0, 8.0, 9.0],
 ];
-/// Gesture space for beats: forearm forward at belly height, hand vertical.
+/// Gesture space for beats: the elbow under the shoulder, the forearm forward at belly height
+/// (elbow at (−21, 31, 3), wrist at (−17, 38, 28) cm).
 pub const ARM_READY: LimbPose = [
     [0.0, 0.0, 0.0],
-    [-15.0, 20.0, 68.0],
-    [0.0, 75.0, 0.0],
-    [0.0; 3],
+    [-15.0, 9.0, 85.0],
+    [0.0, 90.0, 0.0],
+    [0.0, -8.0, 1.0],
 ];
-/// A beat lifts the forearm and the hand (radial deviation) from the ready pose, then strikes
-/// down past it: these are the two offsets, added to the ready pose.
-pub const BEAT_LIFT: LimbPose = [[0.0; 3], [0.0; 3], [0.0, 12.0, 0.0], [0.0, 10.0, 0.0]];
-pub const BEAT_DROP: LimbPose = [[0.0; 3], [0.0; 3], [0.0, -14.0, 0.0], [0.0, -12.0, 0.0]];
+/// A beat lifts the forearm (the elbow swings back and bends) and the hand (radial deviation)
+/// from its base pose, then strikes down past it, then rebounds part of the way: these are the
+/// offsets, added to the base.
+pub const BEAT_LIFT: LimbPose = [
+    [0.0; 3],
+    [-12.0, 0.0, 0.0],
+    [0.0, 14.0, 0.0],
+    [0.0, 12.0, 0.0],
+];
+/// The rebound is this share of the lift.
+pub const BEAT_REBOUND: f64 = 0.3;
+pub const BEAT_DROP: LimbPose = [
+    [0.0; 3],
+    [13.0, 0.0, 0.0],
+    [0.0, -17.0, 0.0],
+    [0.0, -14.0, 0.0],
+];
+/// Half-widths (degrees) of the uniform offsets that place each beat's base around the ready
+/// pose (right arm; mirrored for the left), so that no two beats share a path.
+pub const BEAT_BASE_SPREAD: LimbPose = [
+    [0.0, 2.0, 2.5],
+    [18.0, 22.0, 12.0],
+    [0.0, 30.0, 0.0],
+    [10.0, 14.0, 14.0],
+];
+/// Half-widths of the offset added to every pose of one keyword gesture instance (its place
+/// varies, its shape is kept).
+pub const KEYWORD_SPREAD: LimbPose = [
+    [0.0; 3],
+    [5.0, 6.0, 5.0],
+    [0.0, 8.0, 0.0],
+    [4.0, 5.0, 5.0],
+];
 
 pub const HEAD_NEUTRAL: LimbPose = [[0.0; 3]; 4];
 
@@ -123,7 +154,7 @@ pub fn shape(kind: GestureKind) -> Shape {
         G::Think => single(
             Use::OneArm,
             arm([-32.0, 10.0, 58.0], [-1.0, 120.0, 0.0], [0.0, 34.0, -7.0]),
-            arm([-80.0, 29.0, 58.0], [0.0, 120.0, 0.0], [0.0, -9.0, -16.0]),
+            arm([-34.0, 24.0, 41.0], [0.0, 142.0, 0.0], [0.0, 16.0, -28.0]),
         ),
         G::PointDown => single(
             Use::OneArm,
@@ -137,8 +168,8 @@ pub fn shape(kind: GestureKind) -> Shape {
         ),
         G::RaiseUp => single(
             Use::OneArm,
-            arm([-40.0, 10.0, 64.0], [-10.0, 100.0, 0.0], [0.0, 15.0, -12.0]),
-            arm([-70.0, 60.0, 18.0], [-14.0, 36.0, 0.0], [0.0, 4.0, -11.0]),
+            arm([-20.0, 15.0, 62.0], [-10.0, 95.0, 0.0], [0.0, 15.0, -12.0]),
+            arm([-50.0, 8.0, 64.0], [-14.0, 103.0, 0.0], [0.0, 7.0, -5.0]),
         ),
         G::PressDown => single(
             Use::OneArm,
@@ -252,6 +283,44 @@ mod tests {
             assert!(!seen.contains(&key), "{g:?} repeats a pose");
             seen.push(key);
         }
+    }
+
+    /// Wrist and Head joint heights (cm) of a right-arm pose, the rest of the body neutral.
+    fn wrist_and_head_height(p: &LimbPose) -> (f64, f64) {
+        use crate::corpus::synth::skeleton::{self, *};
+        use crate::motion::{kinematics::forward, EulerOrder, Pose, Quat};
+        let sk = skeleton::skeleton();
+        let mut rotations = vec![Quat::IDENTITY; sk.joints.len()];
+        for (slot, j) in [RIGHT_SHOULDER, RIGHT_ARM, RIGHT_FOREARM, RIGHT_HAND]
+            .into_iter()
+            .enumerate()
+        {
+            rotations[j] = Quat::from_euler(EulerOrder::XYZ, p[slot]);
+        }
+        let pose = Pose {
+            translations: sk.joints.iter().map(|j| j.offset).collect(),
+            rotations,
+        };
+        let g = forward(&sk, &pose).expect("fk");
+        (g.positions[RIGHT_HAND][1], g.positions[HEAD][1])
+    }
+
+    /// Hands stay in a human gesture space: no key pose lifts the wrist more than 2 cm above
+    /// the Head joint (the per-instance offsets and the drift add at most a few more).
+    #[test]
+    fn no_pose_lifts_the_wrist_above_the_head() {
+        let mut poses = vec![ARM_REST, ARM_READY];
+        for g in GestureKind::ALL {
+            let s = shape(g);
+            poses.push(s.arm_pre);
+            poses.extend(s.arm_keys.iter().map(|k| k.0));
+        }
+        for p in &poses {
+            let (wrist, head) = wrist_and_head_height(p);
+            assert!(wrist <= head + 2.0, "{p:?}: wrist {wrist}, head {head}");
+        }
+        let (rest, _) = wrist_and_head_height(&ARM_REST);
+        assert!((15.0..30.0).contains(&rest), "rest wrist at {rest}");
     }
 
     #[test]

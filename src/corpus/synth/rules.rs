@@ -4,6 +4,7 @@
 
 use super::idle::Idle;
 use super::schedule::{Event, Kind, Phases, Plan};
+use super::secondary::{HeadBeat, HeadBeats};
 use super::speech::Word;
 use super::style::Style;
 use serde::Serialize;
@@ -55,6 +56,8 @@ pub struct RulesFile<'a> {
     pub events: Vec<RuleEvent>,
     pub skipped: Vec<RuleSkipped>,
     pub idle: &'a Idle,
+    /// The head beats of the secondary motion (`time`, `scale`).
+    pub head_beats: &'a [HeadBeat],
 }
 
 #[derive(Debug, Serialize)]
@@ -152,6 +155,7 @@ pub struct TakeFacts<'a> {
     pub words: &'a [Word],
     pub plan: &'a Plan,
     pub idle: &'a Idle,
+    pub head_beats: &'a HeadBeats,
 }
 
 impl<'a> RulesFile<'a> {
@@ -192,6 +196,7 @@ impl<'a> RulesFile<'a> {
                 })
                 .collect(),
             idle: f.idle,
+            head_beats: &f.head_beats.beats,
         }
     }
 }

@@ -11,30 +11,42 @@
 //! (a beat that would make the next keyword gesture impossible is dropped).
 
 use super::lexicon::GestureKind;
-use super::poses::{self, LimbPose, Shape, Use, ARM_READY, ARM_REST, BEAT_DROP, BEAT_LIFT};
+use super::poses::{
+    self, LimbPose, Shape, Use, ARM_READY, ARM_REST, BEAT_BASE_SPREAD, BEAT_DROP, BEAT_LIFT,
+    BEAT_REBOUND, KEYWORD_SPREAD,
+};
 use super::speech::Word;
 use super::style::{Handedness, Style};
 use super::track::{Track, PEAK_RATE};
 use rand::Rng;
 
-/// Every transition's per-joint peak rate (Euler L1, degrees per second): 5° a frame at 60 fps.
-pub const OMEGA_MAX: f64 = 300.0;
+/// Every transition's per-joint peak rate (Euler L1, degrees per second): 4.75° a frame at 60 fps,
+/// leaving room for the idle motion and head beats added on top.
+pub const OMEGA_MAX: f64 = 285.0;
 /// Beat preparations and all retractions keep the sum of their joints' peak rates below this, so
 /// that a beat's stroke is the fastest thing in its span.
-pub const OMEGA_SLOW: f64 = 250.0;
+pub const OMEGA_SLOW: f64 = 450.0;
 /// Nominal phase durations at tempo 1, seconds.
 pub const PREP_S: f64 = 0.45;
 pub const RETRACT_S: f64 = 0.55;
 pub const BEAT_PREP_S: f64 = 0.20;
 pub const BEAT_STROKE_S: f64 = 0.16;
+pub const BEAT_REBOUND_S: f64 = 0.22;
 pub const BEAT_HOLD_S: f64 = 0.10;
 pub const KEYWORD_HOLD_S: f64 = 0.20;
 /// A keyword's hold lasts at least until this long after its word ends.
 pub const HOLD_AFTER_WORD_S: f64 = 0.10;
-/// The shortest hold when co-articulating into the next gesture, and the shortest rest between
-/// a retraction and the next preparation.
+/// The shortest hold when co-articulating into the next gesture.
 pub const HOLD_MIN_S: f64 = 0.08;
-pub const REST_MIN_S: f64 = 0.30;
+/// The shortest rest between a retraction and the next preparation: a limb only returns to rest
+/// when it can stay there this long (long pauses); otherwise it flows into the next gesture.
+pub const REST_MIN_S: f64 = 0.80;
+/// When flowing from a hold into the next gesture, the preparation starts as soon as the hold's
+/// nominal end, but lasts at most this long (× tempo); a longer gap is held.
+pub const FLOW_MAX_S: f64 = 1.0;
+/// Ranges of the per-instance amplitude factors: beats, and keyword gestures.
+pub const BEAT_AMP: std::ops::Range<f64> = 0.7..1.3;
+pub const KEYWORD_AMP: std::ops::Range<f64> = 0.85..1.15;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Limb {
@@ -148,7 +160,7 @@ struct LimbPlan {
     hold_nominal_end: f64,
     hold_end: f64,
     retraction: Option<(f64, f64)>,
-    /// The base a following beat keeps (see [`Candidate::base`]).
+    /// The base a following beat may keep (see [`Part::base`]).
     base: LimbPose,
 }
 
@@ -158,11 +170,24 @@ impl LimbPlan {
     }
 }
 
-/// One limb's share of a candidate: the limb, the pose preparation reaches, and the stroke keys
-/// (pose, nominal duration at tempo 1).
-type Part = (Limb, LimbPose, Vec<(LimbPose, f64)>);
+/// One limb's share of a candidate.
+#[derive(Debug, Clone)]
+struct Part {
+    limb: Limb,
+    /// The pose preparation reaches.
+    pre: LimbPose,
+    /// Stroke keys: pose and nominal duration at tempo 1.
+    keys: Vec<(LimbPose, f64)>,
+    /// A required part must fit for the gesture to happen; an optional one (the other arm
+    /// following) joins only when it fits.
+    required: bool,
+    /// The pose beats are performed around (a beat's base, or the held keyword pose).
+    base: LimbPose,
+    /// Which ways of following a pending gesture are allowed.
+    follow: Follow,
+}
 
-/// A gesture to fit: start pose, stroke keys with durations, the main key.
+/// A gesture to fit: its parts, stroke timing anchor and main key.
 struct Candidate {
     kind: Kind,
     word_index: usize,
@@ -172,18 +197,12 @@ struct Candidate {
     main: usize,
     /// Beats keep their preparation slow (see [`OMEGA_SLOW`]).
     slow_prep: bool,
-    /// The pose beats are performed around (ready, or the held gesture they continue).
-    base: LimbPose,
-    /// Which ways of following a pending gesture are allowed.
-    follow: Follow,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Follow {
-    /// Retract-and-rest or co-articulate, whichever fits (retraction preferred).
+    /// Retract-and-rest or co-articulate, whichever fits (rest preferred).
     Any,
-    /// Only after a retraction and a rest (or from rest).
-    FromRest,
     /// Only by co-articulating from the pending hold.
     Chain,
 }
@@ -208,12 +227,55 @@ impl Fit {
     }
 }
 
+/// Per-word draws that make every gesture instance different: per arm (right, left; right-arm
+/// frame) a beat base offset and amplitude factor and a keyword offset, and a keyword amplitude
+/// factor. Drawn for every word in word order, used or not.
+#[derive(Debug, Clone)]
+struct Variation {
+    beat_base: [LimbPose; 2],
+    beat_amp: [f64; 2],
+    keyword_offset: [LimbPose; 2],
+    keyword_amp: f64,
+}
+
+impl Variation {
+    fn draw<R: Rng>(rng: &mut R) -> Variation {
+        fn offset<R: Rng>(spread: &LimbPose, rng: &mut R) -> LimbPose {
+            spread.map(|j| j.map(|half| rng.random_range(-1.0..1.0) * half))
+        }
+        let arm = |rng: &mut R| {
+            let base = offset(&BEAT_BASE_SPREAD, rng);
+            let amp = rng.random_range(BEAT_AMP);
+            let kw = offset(&KEYWORD_SPREAD, rng);
+            (base, amp, kw)
+        };
+        let (rb, ra, rk) = arm(rng);
+        let (lb, la, lk) = arm(rng);
+        Variation {
+            beat_base: [rb, lb],
+            beat_amp: [ra, la],
+            keyword_offset: [rk, lk],
+            keyword_amp: rng.random_range(KEYWORD_AMP),
+        }
+    }
+}
+
 struct Scheduler<'a> {
     style: &'a Style,
+    dominant: Limb,
+    other: Limb,
     /// Per limb: every plan in time order; the last may still be pending (hold end open).
     plans: [Vec<LimbPlan>; 3],
     /// Per limb: whether the last plan's hold end is still open.
     pending: [bool; 3],
+}
+
+/// What the scheduler reads while placing candidates.
+struct Context<'w> {
+    words: &'w [Word],
+    vars: Vec<Variation>,
+    /// Candidate word indices in stress-time order.
+    order: Vec<usize>,
 }
 
 /// Applies the rules to a take's words.
@@ -232,34 +294,27 @@ pub fn schedule<R: Rng>(words: &[Word], style: &Style, duration: f64, rng: &mut 
         .iter()
         .map(|w| w.stressed && w.keyword.is_none() && rng.random_bool(style.beat_rate))
         .collect();
+    let vars: Vec<Variation> = words.iter().map(|_| Variation::draw(rng)).collect();
     let mut order: Vec<usize> = (0..words.len())
         .filter(|&i| words[i].keyword.is_some() || beat_drawn[i])
         .collect();
     order.sort_by(|&a, &b| words[a].stress.total_cmp(&words[b].stress));
+    let cx = Context { words, vars, order };
 
     let mut s = Scheduler {
         style,
+        dominant,
+        other,
         plans: [Vec::new(), Vec::new(), Vec::new()],
         pending: [false; 3],
     };
     let mut events: Vec<(Event, Vec<(Limb, usize)>)> = Vec::new();
     let mut skipped = Vec::new();
-    for (pos, &i) in order.iter().enumerate() {
+    for (pos, &i) in cx.order.iter().enumerate() {
         let w = &words[i];
         if let Some(g) = w.keyword {
-            let shape = poses::shape(g);
-            let mut tries: Vec<Vec<Limb>> = match shape.uses {
-                Use::OneArm => vec![vec![dominant], vec![other]],
-                Use::BothArms => vec![vec![dominant, other]],
-                Use::Head => vec![vec![Limb::Head]],
-                Use::All => vec![vec![dominant, other, Limb::Head]],
-            };
-            let placed = tries.drain(..).find_map(|limbs| {
-                let c = s.keyword_candidate(i, w, g, &shape, &limbs);
-                s.fit_all(&c).map(|fits| (c, fits))
-            });
-            match placed {
-                Some((c, fits)) => events.push(s.commit(&c, &fits, w)),
+            match s.place_keyword(&cx, pos, g) {
+                Some(event) => events.push(event),
                 None => skipped.push(Skipped {
                     word_index: i,
                     word: w.text.clone(),
@@ -267,62 +322,14 @@ pub fn schedule<R: Rng>(words: &[Word], style: &Style, duration: f64, rng: &mut 
                     reason: "no time to prepare after the previous gesture on its limbs",
                 }),
             }
-        } else {
-            // From rest around the ready pose if there is time for it, otherwise as a beat on
-            // top of the held gesture (keeping its base).
-            let ready = dominant.side(&ARM_READY);
-            let c = s.beat_candidate(i, w, dominant, ready, Follow::FromRest);
-            let mut chosen = s.fit_all(&c).map(|f| (c, f));
-            if chosen.is_none() {
-                if let Some(base) = s.pending_base(dominant) {
-                    let c = s.beat_candidate(i, w, dominant, base, Follow::Chain);
-                    chosen = s.fit_all(&c).map(|f| (c, f));
-                }
-            }
-            let Some((c, fits)) = chosen else { continue };
-            // Look ahead: the next keyword that needs the dominant arm must still fit after it.
-            let next_kw = order[pos + 1..].iter().find_map(|&j| {
-                let g = words[j].keyword?;
-                let shape = poses::shape(g);
-                (shape.uses != Use::Head).then_some((j, g, shape))
-            });
-            if let Some((j, g, shape)) = next_kw {
-                let limbs = match shape.uses {
-                    Use::OneArm => vec![dominant],
-                    Use::BothArms => vec![dominant, other],
-                    _ => vec![dominant, other, Limb::Head],
-                };
-                let k = s.keyword_candidate(j, &words[j], g, &shape, &limbs);
-                let beat_plan = s.limb_plan(&c, 0, fits[0]);
-                if s.fit_after(&k, dominant, &beat_plan).is_none() {
-                    continue;
-                }
-            }
-            events.push(s.commit(&c, &fits, w));
+        } else if let Some(event) = s.place_beat(&cx, pos) {
+            events.push(event);
         }
     }
     s.finish(duration);
     let events = events
         .into_iter()
-        .map(|(mut e, refs)| {
-            e.limb_phases = refs
-                .iter()
-                .map(|&(limb, k)| {
-                    let p = &s.plans[limb.index()][k];
-                    let phases = Phases {
-                        preparation: p.prep,
-                        stroke: p.stroke,
-                        hold: (p.stroke.1, p.hold_end),
-                        retraction: p.retraction,
-                    };
-                    (limb, phases)
-                })
-                .collect();
-            if let Some((_, p)) = e.limb_phases.first() {
-                e.phases = *p;
-            }
-            e
-        })
+        .map(|(e, refs)| s.with_phases(e, &refs))
         .collect();
     let tracks = [Limb::Right, Limb::Left, Limb::Head].map(|l| s.track(l));
     Plan {
@@ -337,6 +344,10 @@ impl Scheduler<'_> {
         self.style.tempo
     }
 
+    fn arm_index(limb: Limb) -> usize {
+        usize::from(limb == Limb::Left)
+    }
+
     fn prep_nominal(&self, c: &Candidate) -> f64 {
         match c.kind {
             Kind::Beat => BEAT_PREP_S * self.tempo(),
@@ -344,33 +355,169 @@ impl Scheduler<'_> {
         }
     }
 
+    /// Fills in every limb's phases from the final plans.
+    fn with_phases(&self, mut e: Event, refs: &[(Limb, usize)]) -> Event {
+        e.limb_phases = refs
+            .iter()
+            .map(|&(limb, k)| {
+                let p = &self.plans[limb.index()][k];
+                let phases = Phases {
+                    preparation: p.prep,
+                    stroke: p.stroke,
+                    hold: (p.stroke.1, p.hold_end),
+                    retraction: p.retraction,
+                };
+                (limb, phases)
+            })
+            .collect();
+        if let Some((_, p)) = e.limb_phases.first() {
+            e.phases = *p;
+        }
+        e
+    }
+
+    /// The limbs a keyword gesture tries, in order of preference.
+    fn keyword_tries(&self, uses: Use) -> Vec<Vec<Limb>> {
+        let (d, o) = (self.dominant, self.other);
+        match uses {
+            Use::OneArm => vec![vec![d], vec![o]],
+            Use::BothArms => vec![vec![d, o]],
+            Use::Head => vec![vec![Limb::Head]],
+            Use::All => vec![vec![d, o, Limb::Head]],
+        }
+    }
+
+    /// Places word `cx.order[pos]`'s keyword gesture `g` on the first limbs it fits; the other
+    /// arm joins a one-armed gesture when it can without blocking the next keyword.
+    fn place_keyword(
+        &mut self,
+        cx: &Context<'_>,
+        pos: usize,
+        g: GestureKind,
+    ) -> Option<(Event, Vec<(Limb, usize)>)> {
+        let i = cx.order[pos];
+        let shape = poses::shape(g);
+        let (c, mut fits) = self
+            .keyword_tries(shape.uses)
+            .into_iter()
+            .find_map(|limbs| {
+                let c = self.keyword_candidate(cx, i, g, &shape, &limbs, true);
+                self.fit_all(&c).map(|fits| (c, fits))
+            })?;
+        self.drop_blocking_parts(cx, pos, &c, &mut fits, false)?;
+        Some(self.commit(&c, &fits, &cx.words[i]))
+    }
+
+    /// Places a beat on word `cx.order[pos]`: around a fresh base if it fits, otherwise around
+    /// the dominant arm's held pose; dropped when it fits neither or would block the next
+    /// keyword gesture of the dominant arm.
+    fn place_beat(&mut self, cx: &Context<'_>, pos: usize) -> Option<(Event, Vec<(Limb, usize)>)> {
+        let i = cx.order[pos];
+        let c = self.beat_candidate(cx, i, None);
+        let mut chosen = self.fit_all(&c).map(|f| (c, f));
+        if chosen.is_none() {
+            if let Some(base) = self.pending_base(self.dominant) {
+                let c = self.beat_candidate(cx, i, Some(base));
+                chosen = self.fit_all(&c).map(|f| (c, f));
+            }
+        }
+        let (c, mut fits) = chosen?;
+        self.drop_blocking_parts(cx, pos, &c, &mut fits, true)?;
+        Some(self.commit(&c, &fits, &cx.words[i]))
+    }
+
+    /// Beats never block keywords: drops every arm part (optional parts always, required ones
+    /// when `required_too`) after which the next keyword gesture that needs that arm would no
+    /// longer fit. `None` when a required part had to go.
+    fn drop_blocking_parts(
+        &self,
+        cx: &Context<'_>,
+        pos: usize,
+        c: &Candidate,
+        fits: &mut [Option<Fit>],
+        required_too: bool,
+    ) -> Option<()> {
+        for (k, part) in c.parts.iter().enumerate() {
+            let Some(fit) = fits[k] else { continue };
+            if part.limb == Limb::Head || (part.required && !required_too) {
+                continue;
+            }
+            let plan = self.limb_plan(c, k, fit);
+            if !self.next_keyword_fits(cx, pos, part.limb, &plan) {
+                if part.required {
+                    return None;
+                }
+                fits[k] = None;
+            }
+        }
+        Some(())
+    }
+
+    /// Whether the next keyword gesture (after `cx.order[pos]`) that needs `limb` still fits
+    /// after `plan` on it. A one-armed gesture needs the dominant arm.
+    fn next_keyword_fits(&self, cx: &Context<'_>, pos: usize, limb: Limb, plan: &LimbPlan) -> bool {
+        let next = cx.order[pos + 1..].iter().find_map(|&j| {
+            let g = cx.words[j].keyword?;
+            let shape = poses::shape(g);
+            let limbs = self.keyword_tries(shape.uses).into_iter().next()?;
+            limbs.contains(&limb).then_some((j, g, shape, limbs))
+        });
+        let Some((j, g, shape, limbs)) = next else {
+            return true;
+        };
+        let k = self.keyword_candidate(cx, j, g, &shape, &limbs, false);
+        self.fit_after(&k, limb, plan).is_some()
+    }
+
     fn keyword_candidate(
         &self,
+        cx: &Context<'_>,
         i: usize,
-        w: &Word,
         g: GestureKind,
         shape: &Shape,
         limbs: &[Limb],
+        companion: bool,
     ) -> Candidate {
-        let amp = self.style.amplitude;
-        let parts = limbs
+        let (w, var) = (&cx.words[i], &cx.vars[i]);
+        let amp = self.style.amplitude * var.keyword_amp;
+        let mut parts: Vec<Part> = limbs
             .iter()
             .map(|&l| {
                 let (pre, keys) = if l == Limb::Head {
-                    (shape.head_pre, &shape.head_keys)
+                    (shape.head_pre, shape.head_keys.clone())
                 } else {
-                    (l.side(&shape.arm_pre), &shape.arm_keys)
+                    let off = &var.keyword_offset[Self::arm_index(l)];
+                    let place = |p: &LimbPose| l.side(&poses::add(p, off));
+                    let pre = place(&shape.arm_pre);
+                    let keys = shape.arm_keys.iter().map(|(p, d)| (place(p), *d)).collect();
+                    (pre, keys)
                 };
-                let keys = keys
+                let keys: Vec<(LimbPose, f64)> = keys
                     .iter()
-                    .map(|(p, d)| {
-                        let p = if l == Limb::Head { *p } else { l.side(p) };
-                        (poses::scale(&pre, &p, amp), *d)
-                    })
+                    .map(|(p, d)| (poses::scale(&pre, p, amp), *d))
                     .collect();
-                (l, pre, keys)
+                let base = keys.last().map_or(pre, |k| k.0);
+                Part {
+                    limb: l,
+                    pre,
+                    keys,
+                    required: true,
+                    base,
+                    follow: Follow::Any,
+                }
             })
             .collect();
+        if companion && shape.uses == Use::OneArm {
+            let o = if limbs.contains(&self.dominant) {
+                self.other
+            } else {
+                self.dominant
+            };
+            let mut part = self.beat_part(var, o, None, self.style.follow, false);
+            // The gesture has one stroke key: the following arm strikes without a rebound.
+            part.keys.truncate(shape.arm_keys.len());
+            parts.push(part);
+        }
         Candidate {
             kind: Kind::Keyword(g),
             word_index: i,
@@ -379,8 +526,6 @@ impl Scheduler<'_> {
             parts,
             main: shape.main,
             slow_prep: false,
-            base: ARM_READY,
-            follow: Follow::Any,
         }
     }
 
@@ -392,43 +537,79 @@ impl Scheduler<'_> {
             .flatten()
     }
 
-    fn beat_candidate(
+    /// One arm's beat: lift, strike and rebound around `base` (or the ready pose moved by the
+    /// word's drawn offset), `share` of the style's amplitude times the word's factor.
+    fn beat_part(
         &self,
-        i: usize,
-        w: &Word,
+        var: &Variation,
         limb: Limb,
-        base: LimbPose,
-        follow: Follow,
-    ) -> Candidate {
-        let amp = self.style.amplitude;
+        base: Option<LimbPose>,
+        share: f64,
+        required: bool,
+    ) -> Part {
+        let a = Self::arm_index(limb);
+        let follow = if base.is_some() {
+            Follow::Chain
+        } else {
+            Follow::Any
+        };
+        let base =
+            base.unwrap_or_else(|| limb.side(&poses::add(&ARM_READY, &var.beat_base[a])));
+        let amp = self.style.amplitude * share * var.beat_amp[a];
         let up = poses::add(&base, &limb.side(&scale_offset(&BEAT_LIFT, amp)));
         let down = poses::add(&base, &limb.side(&scale_offset(&BEAT_DROP, amp)));
-        Candidate {
-            kind: Kind::Beat,
-            word_index: i,
-            anchor: w.stress,
-            word_end: w.end,
-            parts: vec![(limb, up, vec![(down, BEAT_STROKE_S)])],
-            main: 0,
-            slow_prep: true,
+        let rebound = poses::add(
+            &base,
+            &limb.side(&scale_offset(&BEAT_LIFT, amp * BEAT_REBOUND)),
+        );
+        Part {
+            limb,
+            pre: up,
+            keys: vec![(down, BEAT_STROKE_S), (rebound, BEAT_REBOUND_S)],
+            required,
             base,
             follow,
         }
     }
 
-    /// Stroke timing shared by all limbs of a candidate: per key the longest duration any limb
-    /// needs, and the stroke start that puts the main key's midpoint on the anchor.
+    /// A beat on the dominant arm (around `held`, the pending gesture's base, when given; else
+    /// around a fresh base), with the other arm following at the style's `follow` share.
+    fn beat_candidate(&self, cx: &Context<'_>, i: usize, held: Option<LimbPose>) -> Candidate {
+        let (w, var) = (&cx.words[i], &cx.vars[i]);
+        Candidate {
+            kind: Kind::Beat,
+            word_index: i,
+            anchor: w.stress,
+            word_end: w.end,
+            parts: vec![
+                self.beat_part(var, self.dominant, held, 1.0, true),
+                self.beat_part(var, self.other, None, self.style.follow, false),
+            ],
+            main: 0,
+            slow_prep: true,
+        }
+    }
+
+    /// The duration a part needs for its stroke key `k`.
+    fn key_duration(&self, part: &Part, k: usize) -> Option<f64> {
+        let from = if k == 0 {
+            &part.pre
+        } else {
+            &part.keys.get(k - 1)?.0
+        };
+        let (to, nominal) = part.keys.get(k)?;
+        Some(self.duration(from, to, nominal * self.tempo(), false))
+    }
+
+    /// Stroke timing shared by all limbs of a candidate: per key the longest duration any
+    /// required limb needs, and the stroke start that puts the main key's midpoint on the anchor.
     fn stroke_times(&self, c: &Candidate) -> (f64, Vec<f64>) {
-        let n = c.parts.iter().map(|p| p.2.len()).max().unwrap_or(0);
+        let required = || c.parts.iter().filter(|p| p.required);
+        let n = required().map(|p| p.keys.len()).max().unwrap_or(0);
         let durs: Vec<f64> = (0..n)
             .map(|k| {
-                c.parts
-                    .iter()
-                    .filter_map(|(_, pre, keys)| {
-                        let from = if k == 0 { pre } else { &keys.get(k - 1)?.0 };
-                        let (to, nominal) = keys.get(k)?;
-                        Some(self.duration(from, to, nominal * self.tempo(), false))
-                    })
+                required()
+                    .filter_map(|p| self.key_duration(p, k))
                     .fold(0.0, f64::max)
             })
             .collect();
@@ -450,72 +631,81 @@ impl Scheduler<'_> {
         t
     }
 
-    fn fit_all(&self, c: &Candidate) -> Option<Vec<Fit>> {
+    /// Per part its fit (`None` for an optional part that does not fit); `None` when a
+    /// required part does not fit.
+    fn fit_all(&self, c: &Candidate) -> Option<Vec<Option<Fit>>> {
+        let (_, durs) = self.stroke_times(c);
         c.parts
             .iter()
             .enumerate()
-            .map(|(k, (limb, _, _))| {
-                let last = self.plans[limb.index()].last();
-                match last {
-                    Some(p) if self.pending[limb.index()] => self.fit_after_part(c, k, p),
-                    _ => self.fit_free(
-                        c,
-                        k,
-                        last.map_or(0.0, |p| p.retraction.map_or(p.hold_end, |r| r.1)),
-                    ),
+            .map(|(k, part)| {
+                let keys_fit = (0..part.keys.len()).all(|n| {
+                    self.key_duration(part, n)
+                        .zip(durs.get(n))
+                        .is_some_and(|(need, have)| need <= have + 1e-9)
+                });
+                let last = self.plans[part.limb.index()].last();
+                let fit = match last {
+                    _ if !keys_fit => None,
+                    Some(p) if self.pending[part.limb.index()] => self.fit_after_part(c, k, p),
+                    _ => self.fit_free(c, k),
+                };
+                match fit {
+                    None if part.required => None,
+                    f => Some(f),
                 }
             })
             .collect()
     }
 
-    /// Fits the candidate's part on `limb` after a hypothetical pending plan.
+    /// Fits the candidate's required part on `limb` after a hypothetical pending plan.
     fn fit_after(&self, c: &Candidate, limb: Limb, pending: &LimbPlan) -> Option<Fit> {
-        let k = c.parts.iter().position(|p| p.0 == limb)?;
+        let k = c.parts.iter().position(|p| p.limb == limb && p.required)?;
         self.fit_after_part(c, k, pending)
     }
 
-    fn fit_free(&self, c: &Candidate, k: usize, free_since: f64) -> Option<Fit> {
-        let (limb, pre, _) = &c.parts[k];
+    /// A limb that has never gestured prepares from rest, not before the take's start.
+    fn fit_free(&self, c: &Candidate, k: usize) -> Option<Fit> {
+        let part = &c.parts[k];
         let (stroke_start, _) = self.stroke_times(c);
-        let tp = self.duration(&limb.rest(), pre, self.prep_nominal(c), c.slow_prep);
+        let tp = self.duration(
+            &part.limb.rest(),
+            &part.pre,
+            self.prep_nominal(c),
+            c.slow_prep,
+        );
         let prep_start = stroke_start - tp;
-        let earliest = if free_since > 0.0 {
-            free_since + REST_MIN_S
-        } else {
-            0.0
-        };
-        (prep_start >= earliest).then_some(Fit::Free { prep_start })
+        (prep_start >= 0.0).then_some(Fit::Free { prep_start })
     }
 
     fn fit_after_part(&self, c: &Candidate, k: usize, p: &LimbPlan) -> Option<Fit> {
-        let (limb, pre, _) = &c.parts[k];
+        let part = &c.parts[k];
         let (stroke_start, _) = self.stroke_times(c);
-        let rest = limb.rest();
+        let rest = part.limb.rest();
         let held = p.held();
         let tr = self.duration(&held, &rest, RETRACT_S * self.tempo(), true);
-        let tp_rest = self.duration(&rest, pre, self.prep_nominal(c), c.slow_prep);
-        if c.follow != Follow::Chain
-            && p.hold_nominal_end + tr + REST_MIN_S <= stroke_start - tp_rest
+        let tp_rest = self.duration(&rest, &part.pre, self.prep_nominal(c), c.slow_prep);
+        if part.follow != Follow::Chain
+            && p.hold_nominal_end + tr + REST_MIN_S * self.tempo() <= stroke_start - tp_rest
         {
             return Some(Fit::Retract {
                 prep_start: stroke_start - tp_rest,
                 retract: tr,
             });
         }
-        if c.follow == Follow::FromRest {
-            return None;
-        }
-        let tp = self.duration(&held, pre, self.prep_nominal(c), c.slow_prep);
-        (p.stroke.1 + HOLD_MIN_S <= stroke_start - tp).then_some(Fit::Chain {
-            prep_start: stroke_start - tp,
-        })
+        // Co-articulation: flow from the hold's nominal end, within FLOW_MAX_S.
+        let needed = self.duration(&held, &part.pre, self.prep_nominal(c), c.slow_prep);
+        let flow = (stroke_start - p.hold_nominal_end).min(FLOW_MAX_S * self.tempo());
+        let prep_start = stroke_start - needed.max(flow);
+        (p.stroke.1 + HOLD_MIN_S <= prep_start).then_some(Fit::Chain { prep_start })
     }
 
     fn limb_plan(&self, c: &Candidate, k: usize, fit: Fit) -> LimbPlan {
-        let (limb, pre, keys) = &c.parts[k];
+        let part = &c.parts[k];
         let (stroke_start, durs) = self.stroke_times(c);
         let mut t = stroke_start;
-        let keys: Vec<(f64, LimbPose)> = keys
+        let keys: Vec<(f64, LimbPose)> = part
+            .keys
             .iter()
             .zip(&durs)
             .map(|((p, _), d)| {
@@ -523,33 +713,38 @@ impl Scheduler<'_> {
                 (t, *p)
             })
             .collect();
+        // Every limb of a gesture ends its stroke with the gesture's.
+        let t = stroke_start + durs.iter().sum::<f64>();
         let hold = match c.kind {
             Kind::Beat => t + BEAT_HOLD_S * self.tempo(),
             Kind::Keyword(_) => {
                 (t + KEYWORD_HOLD_S * self.tempo()).max(c.word_end + HOLD_AFTER_WORD_S)
             }
         };
-        let base = match c.kind {
-            Kind::Beat => c.base,
-            Kind::Keyword(_) => keys.last().map_or(*pre, |k| k.1),
-        };
         LimbPlan {
-            limb: *limb,
+            limb: part.limb,
             prep: (fit.prep_start(), stroke_start),
-            prep_to: *pre,
+            prep_to: part.pre,
             keys,
             stroke: (stroke_start, t),
             hold_nominal_end: hold,
             hold_end: hold,
             retraction: None,
-            base,
+            base: part.base,
         }
     }
 
-    /// Closes the pending plans as the fits decided and records the new ones as pending.
-    fn commit(&mut self, c: &Candidate, fits: &[Fit], w: &Word) -> (Event, Vec<(Limb, usize)>) {
+    /// Closes the pending plans as the fits decided and records the new ones as pending; parts
+    /// without a fit are left out.
+    fn commit(
+        &mut self,
+        c: &Candidate,
+        fits: &[Option<Fit>],
+        w: &Word,
+    ) -> (Event, Vec<(Limb, usize)>) {
         let mut refs = Vec::new();
         for (k, fit) in fits.iter().enumerate() {
+            let Some(fit) = fit else { continue };
             let plan = self.limb_plan(c, k, *fit);
             let li = plan.limb.index();
             if self.pending[li] {
@@ -576,7 +771,7 @@ impl Scheduler<'_> {
             word_index: c.word_index,
             word: w.text.clone(),
             time: c.anchor,
-            limbs: c.parts.iter().map(|p| p.0).collect(),
+            limbs: refs.iter().map(|r| r.0).collect(),
             phases: Phases {
                 preparation: (0.0, 0.0),
                 stroke: (0.0, 0.0),
@@ -661,6 +856,8 @@ mod tests {
             speed: 160,
             pitch: 50,
             breath_hz: 0.25,
+            follow: 0.7,
+            drift: 1.0,
         }
     }
 

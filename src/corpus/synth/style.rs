@@ -29,6 +29,10 @@ pub struct Style {
     pub pitch: u32,
     /// Breathing rate in Hz.
     pub breath_hz: f64,
+    /// The other arm's share of the dominant arm's beat amplitude when it joins a gesture.
+    pub follow: f64,
+    /// Scales the amplitudes of the slow drift of arms, torso and head (`idle`).
+    pub drift: f64,
 }
 
 const VOICES: &[&str] = &[
@@ -58,11 +62,13 @@ impl Style {
             handedness,
             amplitude: round3(rng.random_range(0.8..1.15)),
             tempo: round3(rng.random_range(0.85..1.2)),
-            beat_rate: round3(rng.random_range(0.75..0.95)),
+            beat_rate: round3(rng.random_range(0.85..1.0)),
             voice: VOICES.choose(rng).copied().unwrap_or("en-us").to_string(),
             speed: rng.random_range(155..=190),
             pitch: rng.random_range(35..=65),
             breath_hz: round3(rng.random_range(0.2..0.3)),
+            follow: round3(rng.random_range(0.55..0.85)),
+            drift: round3(rng.random_range(0.85..1.15)),
         }
     }
 }
@@ -87,6 +93,7 @@ mod tests {
         for k in 0..40 {
             let st = s(k);
             assert!((0.8..1.15).contains(&st.amplitude) && (0.85..1.2).contains(&st.tempo));
+            assert!((0.55..0.85).contains(&st.follow) && (0.85..1.15).contains(&st.drift));
         }
     }
 }

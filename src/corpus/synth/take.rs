@@ -3,7 +3,8 @@
 use super::animate;
 use super::idle::Idle;
 use super::rules::{RulesFile, TakeFacts, WordsFile};
-use super::schedule::{self, Kind};
+use super::schedule::{self, Kind, Limb};
+use super::secondary::HeadBeats;
 use super::speech::Speaker;
 use super::style::Style;
 use crate::corpus::resample::resample;
@@ -76,8 +77,16 @@ pub fn generate(
     }
     let duration = audio.len() as f64 / f64::from(SAMPLE_RATE);
     let plan = schedule::schedule(&speech.words, style, duration, &mut motion_rng);
-    let idle = Idle::draw(style.breath_hz, &mut motion_rng);
-    let motion = animate::render(&plan, &idle, duration);
+    let idle = Idle::draw(style.breath_hz, style.drift, &mut motion_rng);
+    let head_busy: Vec<(f64, f64)> = plan
+        .events
+        .iter()
+        .flat_map(|e| &e.limb_phases)
+        .filter(|(limb, _)| *limb == Limb::Head)
+        .map(|(_, p)| (p.start(), p.end()))
+        .collect();
+    let head_beats = HeadBeats::draw(&speech.words, &head_busy, style.amplitude, &mut motion_rng);
+    let motion = animate::render(&plan, &idle, &head_beats, duration);
 
     let path = |suffix: &str| dir.join(format!("{}{suffix}", spec.name));
     crate::motion::bvh::write(&motion, &path(".bvh"))?;
@@ -92,6 +101,7 @@ pub fn generate(
         words: &speech.words,
         plan: &plan,
         idle: &idle,
+        head_beats: &head_beats,
     };
     write_json(&path(".rules.json"), &RulesFile::new(&facts))?;
 
