@@ -2,7 +2,7 @@
 //!
 //! Each component is a sine `A · sin(2π (f t + φ))` on one joint's Euler angle. Breathing and
 //! sway have fixed frequencies; the drift has two components per joint angle whose frequencies
-//! (0.12–0.6 Hz) and phases are drawn per take, so the hands, torso and head wander slowly
+//! (0.15–0.7 Hz) and phases are drawn per take, so the hands, torso and head wander slowly
 //! through space and are never still, and no two takes drift alike.
 
 use super::skeleton::*;
@@ -69,7 +69,7 @@ const DRIFT_BODY: [(usize, &str, usize, f64); 8] = [
     (HEAD, "Head", 2, 1.5),
 ];
 /// Drift frequencies are drawn from this range (Hz).
-pub const DRIFT_HZ: std::ops::Range<f64> = 0.12..0.6;
+pub const DRIFT_HZ: std::ops::Range<f64> = 0.15..0.7;
 
 const ARMS: [(&str, [usize; 4]); 2] = [
     (
@@ -182,6 +182,6 @@ mod tests {
         assert!(a
             .oscillators
             .iter()
-            .all(|o| o.amplitude.abs() < 12.0 && o.hz <= 0.6));
+            .all(|o| o.amplitude.abs() < 12.0 && o.hz <= 0.7));
     }
 }

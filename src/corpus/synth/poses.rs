@@ -12,19 +12,19 @@ pub type Angles = [f64; 3];
 pub type LimbPose = [Angles; 4];
 
 /// Relaxed rest: upper arms hanging beside the torso, elbows bent 60°, the hands in front of the
-/// lower belly (elbow at (−21, 30, −3), wrist at (−20, 18, 20) cm).
+/// lower belly (elbow at (−23, 31, −3), wrist at (−22, 19, 20) cm).
 pub const ARM_REST: LimbPose = [
     [0.0, 0.0, 0.0],
-    [-2.0, 8.0, 84.0],
+    [-2.0, 8.0, 80.0],
     [0.0, 60.0, 0.0],
     [0.0, 8.0, 9.0],
 ];
-/// Gesture space for beats: the elbow under the shoulder, the forearm forward at belly height
-/// (elbow at (−21, 31, 3), wrist at (−17, 38, 28) cm).
+/// Gesture space for beats: the elbow a little out from the shoulder, the forearm forward at
+/// belly height (elbow at (−25, 32, 4), wrist at (−22, 37, 29) cm).
 pub const ARM_READY: LimbPose = [
     [0.0, 0.0, 0.0],
-    [-15.0, 9.0, 85.0],
-    [0.0, 90.0, 0.0],
+    [-15.0, 9.0, 76.0],
+    [0.0, 85.0, 0.0],
     [0.0, -8.0, 1.0],
 ];
 /// A beat lifts the forearm (the elbow swings back and bends) and the hand (radial deviation)

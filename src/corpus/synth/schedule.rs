@@ -32,6 +32,8 @@ pub const RETRACT_S: f64 = 0.55;
 pub const BEAT_PREP_S: f64 = 0.20;
 pub const BEAT_STROKE_S: f64 = 0.16;
 pub const BEAT_REBOUND_S: f64 = 0.22;
+/// A beat rebounds when the next gesture candidate's stress is at least this far (× tempo).
+pub const REBOUND_GAP_S: f64 = 0.9;
 pub const BEAT_HOLD_S: f64 = 0.10;
 pub const KEYWORD_HOLD_S: f64 = 0.20;
 /// A keyword's hold lasts at least until this long after its word ends.
@@ -43,7 +45,7 @@ pub const HOLD_MIN_S: f64 = 0.08;
 pub const REST_MIN_S: f64 = 0.80;
 /// When flowing from a hold into the next gesture, the preparation starts as soon as the hold's
 /// nominal end, but lasts at most this long (× tempo); a longer gap is held.
-pub const FLOW_MAX_S: f64 = 1.0;
+pub const FLOW_MAX_S: f64 = 0.8;
 /// Ranges of the per-instance amplitude factors: beats, and keyword gestures.
 pub const BEAT_AMP: std::ops::Range<f64> = 0.7..1.3;
 pub const KEYWORD_AMP: std::ops::Range<f64> = 0.85..1.15;
@@ -160,8 +162,8 @@ struct LimbPlan {
     hold_nominal_end: f64,
     hold_end: f64,
     retraction: Option<(f64, f64)>,
-    /// The base a following beat may keep (see [`Part::base`]).
-    base: LimbPose,
+    /// A beat's base, which a following beat may keep (see [`Part::beat_base`]).
+    beat_base: Option<LimbPose>,
 }
 
 impl LimbPlan {
@@ -181,8 +183,9 @@ struct Part {
     /// A required part must fit for the gesture to happen; an optional one (the other arm
     /// following) joins only when it fits.
     required: bool,
-    /// The pose beats are performed around (a beat's base, or the held keyword pose).
-    base: LimbPose,
+    /// A beat's base pose (`None` for keyword gestures): a beat that cannot reach a fresh base
+    /// in time beats again around it.
+    beat_base: Option<LimbPose>,
     /// Which ways of following a pending gesture are allowed.
     follow: Follow,
 }
@@ -409,15 +412,19 @@ impl Scheduler<'_> {
     }
 
     /// Places a beat on word `cx.order[pos]`: around a fresh base if it fits, otherwise around
-    /// the dominant arm's held pose; dropped when it fits neither or would block the next
-    /// keyword gesture of the dominant arm.
+    /// the base of the dominant arm's pending beat; dropped when it fits neither or would block
+    /// the next keyword gesture of the dominant arm.
     fn place_beat(&mut self, cx: &Context<'_>, pos: usize) -> Option<(Event, Vec<(Limb, usize)>)> {
         let i = cx.order[pos];
-        let c = self.beat_candidate(cx, i, None);
+        // A beat rebounds only when the next candidate is far enough away for it.
+        let rebound = cx.order.get(pos + 1).is_none_or(|&j| {
+            cx.words[j].stress - cx.words[i].stress >= REBOUND_GAP_S * self.tempo()
+        });
+        let c = self.beat_candidate(cx, i, None, rebound);
         let mut chosen = self.fit_all(&c).map(|f| (c, f));
         if chosen.is_none() {
             if let Some(base) = self.pending_base(self.dominant) {
-                let c = self.beat_candidate(cx, i, Some(base));
+                let c = self.beat_candidate(cx, i, Some(base), rebound);
                 chosen = self.fit_all(&c).map(|f| (c, f));
             }
         }
@@ -496,13 +503,12 @@ impl Scheduler<'_> {
                     .iter()
                     .map(|(p, d)| (poses::scale(&pre, p, amp), *d))
                     .collect();
-                let base = keys.last().map_or(pre, |k| k.0);
                 Part {
                     limb: l,
                     pre,
                     keys,
                     required: true,
-                    base,
+                    beat_base: None,
                     follow: Follow::Any,
                 }
             })
@@ -529,11 +535,11 @@ impl Scheduler<'_> {
         }
     }
 
-    /// The base pose of the limb's pending gesture, if one is pending.
+    /// The base pose of the limb's pending gesture, if one is pending and is a beat.
     fn pending_base(&self, limb: Limb) -> Option<LimbPose> {
         let li = limb.index();
         self.pending[li]
-            .then(|| self.plans[li].last().map(|p| p.base))
+            .then(|| self.plans[li].last().and_then(|p| p.beat_base))
             .flatten()
     }
 
@@ -567,24 +573,36 @@ impl Scheduler<'_> {
             pre: up,
             keys: vec![(down, BEAT_STROKE_S), (rebound, BEAT_REBOUND_S)],
             required,
-            base,
+            beat_base: Some(base),
             follow,
         }
     }
 
     /// A beat on the dominant arm (around `held`, the pending gesture's base, when given; else
     /// around a fresh base), with the other arm following at the style's `follow` share.
-    fn beat_candidate(&self, cx: &Context<'_>, i: usize, held: Option<LimbPose>) -> Candidate {
+    fn beat_candidate(
+        &self,
+        cx: &Context<'_>,
+        i: usize,
+        held: Option<LimbPose>,
+        rebound: bool,
+    ) -> Candidate {
         let (w, var) = (&cx.words[i], &cx.vars[i]);
+        let mut parts = vec![
+            self.beat_part(var, self.dominant, held, 1.0, true),
+            self.beat_part(var, self.other, None, self.style.follow, false),
+        ];
+        if !rebound {
+            for p in &mut parts {
+                p.keys.truncate(1);
+            }
+        }
         Candidate {
             kind: Kind::Beat,
             word_index: i,
             anchor: w.stress,
             word_end: w.end,
-            parts: vec![
-                self.beat_part(var, self.dominant, held, 1.0, true),
-                self.beat_part(var, self.other, None, self.style.follow, false),
-            ],
+            parts,
             main: 0,
             slow_prep: true,
         }
@@ -730,7 +748,7 @@ impl Scheduler<'_> {
             hold_nominal_end: hold,
             hold_end: hold,
             retraction: None,
-            base: part.base,
+            beat_base: part.beat_base,
         }
     }
 
