@@ -17,21 +17,76 @@ beats and travel show. Rows share one scale; the ground line is the root's heigh
 from __future__ import annotations
 
 import argparse
+import subprocess
 import sys
+import tempfile
+import wave
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import liveliness as lv  # noqa: E402
-
+REPO = Path(__file__).resolve().parents[1]
 FPS = 30.0
+RIGHT_WRIST, LEFT_WRIST = 10, 14
 # Canonical joints: 0 Spine .. 6 Head, 7-10 right shoulder..hand, 11-14 left shoulder..hand.
 BONES = [(0, 1), (1, 2), (2, 3), (3, 4), (4, 5), (5, 6), (3, 7), (7, 8), (8, 9), (9, 10), (3, 11),
          (11, 12), (12, 13), (13, 14)]
 SPACING_CM = 80.0
 HEAD_RADIUS_CM = 9.0
 RIGHT_COLOUR, LEFT_COLOUR = "#d62728", "#1f77b4"
+
+
+def default_qpgesture() -> Path:
+    return REPO / "target" / "release" / "qpgesture"
+
+
+def bvh_duration(path: Path) -> float:
+    """Seconds of a BVH file: its data lines (not the `Frames:` line, which BEAT gets wrong)
+    times its frame time."""
+    lines = Path(path).read_text().splitlines()
+    for i, line in enumerate(lines):
+        if line.strip().startswith("Frame Time:"):
+            frame_time = float(line.split(":", 1)[1])
+            frames = sum(1 for x in lines[i + 1:] if x.strip())
+            return frames * frame_time
+    raise ValueError(f"{path}: no 'Frame Time:' line")
+
+
+def silent_wav(path: Path, seconds: float, rate: int = 16000) -> None:
+    with wave.open(str(path), "wb") as w:
+        w.setnchannels(1)
+        w.setsampwidth(2)
+        w.setframerate(rate)
+        w.writeframes(b"\0\0" * max(1, round(seconds * rate)))
+
+
+def eval_positions(bvhs: list[Path], fps: float, qpgesture: Path | None = None) -> dict[str, np.ndarray]:
+    """Per BVH file (keyed by its stem) the eval positions [T, 15, 3] at `fps`, computed by
+    `qpgesture corpus positions` on a scratch corpus of links to the files and silent WAVs."""
+    from safetensors.numpy import load_file
+
+    qpgesture = Path(qpgesture or default_qpgesture())
+    if not qpgesture.is_file():
+        raise FileNotFoundError(f"{qpgesture}: build it first (cargo build --release)")
+    stems = [Path(b).stem for b in bvhs]
+    if len(set(stems)) != len(stems):
+        raise ValueError(f"two BVH files share a name: {stems}")
+    with tempfile.TemporaryDirectory() as tmp:
+        corpus = Path(tmp) / "corpus"
+        corpus.mkdir()
+        for b in bvhs:
+            b = Path(b).resolve()
+            if not b.is_file():
+                raise FileNotFoundError(f"{b}: no such BVH file")
+            (corpus / b.name).symlink_to(b)
+            silent_wav(corpus / f"{b.stem}.wav", bvh_duration(b))
+        out = Path(tmp) / "positions.safetensors"
+        run = subprocess.run([str(qpgesture), "corpus", "positions", str(corpus), "--out", str(out),
+                              "--fps", str(fps)], capture_output=True, text=True)
+        if run.returncode != 0:
+            raise RuntimeError(f"qpgesture corpus positions failed: {run.stderr.strip()}")
+        tensors = load_file(str(out))
+    return {s: np.asarray(tensors[f"positions/{s}"], dtype=np.float64) for s in stems}
 
 
 def parse_take(spec: str) -> tuple[str, Path, float]:
@@ -66,7 +121,7 @@ def draw_row(ax, pos: np.ndarray, frames: list[int], every: float, label: str) -
         ax.add_patch(Circle((head[0] + dx, head[1]), HEAD_RADIUS_CM,
                             fill=False, color="#333333", lw=1.4))
         span = slice(max(0, f - half), min(len(pos), f + half + 1))
-        for w, colour in ((lv.RIGHT_WRIST, RIGHT_COLOUR), (lv.LEFT_WRIST, LEFT_COLOUR)):
+        for w, colour in ((RIGHT_WRIST, RIGHT_COLOUR), (LEFT_WRIST, LEFT_COLOUR)):
             path = pos[span, w]
             ax.plot(path[:, 0] + dx, path[:, 1], color=colour, lw=1.2, alpha=0.8)
             ax.plot([p[w, 0] + dx], [p[w, 1]], "o", color=colour, ms=2.5)
@@ -100,7 +155,7 @@ def main(argv=None) -> int:
         print("no take to draw", file=sys.stderr)
         return 2
     # Files may share a stem (two corpora): position them one at a time.
-    positions = [next(iter(lv.eval_positions([p], FPS, a.qpgesture).values())) for _, p, _ in takes]
+    positions = [next(iter(eval_positions([p], FPS, a.qpgesture).values())) for _, p, _ in takes]
 
     import matplotlib
 

@@ -426,11 +426,11 @@ fn check_beat_hands(takes: &[Take]) -> (usize, usize) {
     (beats, both_hands)
 }
 
-/// The speaker is lively like a real one (by the measures of `scripts/liveliness.py`, on the
+/// The speaker is lively like a real one (by `qpgesture eval`'s liveliness measures, on the
 /// evaluation's positions at 15 fps): wrist speed 35–65 cm/s on average, each wrist idle
 /// (under 5 cm/s) less than 15 % of the time, both hands moving in at least 60 % of the time
-/// either does, the head moving at least 4 cm/s, and the wrists never more than 10 cm above the
-/// Head joint.
+/// either does, the head moving at least 4 cm/s, the wrists never more than 10 cm above the
+/// Head joint, no repeated 1 s segment, and no frame step far above the motion's own.
 #[test]
 fn takes_are_lively_and_hands_stay_in_gesture_space() {
     for c in both() {
@@ -447,10 +447,12 @@ fn check_liveliness(t: &Take) -> Liveliness {
         "{}: {l:?}",
         t.name
     );
-    assert!(l.idle[0] < 0.15 && l.idle[1] < 0.15, "{}: {l:?}", t.name);
-    assert!(l.both_hands >= 0.6, "{}: {l:?}", t.name);
-    assert!(l.head_speed >= 4.0, "{}: {l:?}", t.name);
-    assert!(l.wrist_above_head <= 10.0, "{}: {l:?}", t.name);
+    assert!(l.idle_right < 0.15 && l.idle_left < 0.15, "{}: {l:?}", t.name);
+    assert!(l.both_hands.is_some_and(|b| b >= 0.6), "{}: {l:?}", t.name);
+    assert!(l.head_speed_mean >= 4.0, "{}: {l:?}", t.name);
+    assert!(l.wrist_above_head_max <= 10.0, "{}: {l:?}", t.name);
+    assert_eq!(l.repeated_segments, 0, "{}: {l:?}", t.name);
+    assert!(l.step_max <= 2.0 * l.step_p99, "{}: {l:?}", t.name);
     l
 }
 
@@ -490,13 +492,13 @@ fn rules_hold_on_the_corpus_in_env() {
          {:.1} cm/s, idle {:.1} % / {:.1} %, both hands {:.1} %, head {:.1} cm/s; highest wrist \
          {:.1} cm above the head",
         mean(|l| l.wrist_speed_mean),
-        100.0 * mean(|l| l.idle[0]),
-        100.0 * mean(|l| l.idle[1]),
-        100.0 * mean(|l| l.both_hands),
-        mean(|l| l.head_speed),
+        100.0 * mean(|l| l.idle_right),
+        100.0 * mean(|l| l.idle_left),
+        100.0 * mean(|l| l.both_hands.unwrap_or(0.0)),
+        mean(|l| l.head_speed_mean),
         lively
             .iter()
-            .map(|l| l.wrist_above_head)
+            .map(|l| l.wrist_above_head_max)
             .fold(f64::NEG_INFINITY, f64::max)
     );
     println!(

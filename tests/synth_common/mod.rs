@@ -210,56 +210,13 @@ pub fn span(v: &Value) -> (f64, f64) {
     )
 }
 
-/// Liveliness of a take, on the evaluation's positions at 15 fps (as `scripts/liveliness.py`
-/// measures them): wrist speeds, idle shares, both-hands share, head speed, the highest wrist
-/// relative to the Head joint.
-#[derive(Debug, Clone, Copy)]
-pub struct Liveliness {
-    pub wrist_speed_mean: f64,
-    /// Right, left: the share of frame steps a wrist moves under 5 cm/s.
-    pub idle: [f64; 2],
-    /// Of the steps either wrist moves (≥ 5 cm/s), the share both do.
-    pub both_hands: f64,
-    pub head_speed: f64,
-    pub wrist_above_head: f64,
-}
-
-pub const LIVELINESS_FPS: f64 = 15.0;
-const HEAD: usize = 6;
-const WRISTS: [usize; 2] = [10, 14];
-
+/// Liveliness of a take: `qpgesture eval`'s measures (positions at 15 fps; frame steps at the
+/// file's own rate).
 pub fn liveliness(m: &Motion) -> Liveliness {
-    let e = qpgesture::eval::positions(m, LIVELINESS_FPS).expect("eval positions");
-    let p = &e.positions;
-    let speed = |j: usize| -> Vec<f64> {
-        p.windows(2)
-            .map(|w| {
-                (0..3)
-                    .map(|i| (w[1][j][i] - w[0][j][i]).powi(2))
-                    .sum::<f64>()
-                    .sqrt()
-                    * LIVELINESS_FPS
-            })
-            .collect()
-    };
-    let (r, l) = (speed(WRISTS[0]), speed(WRISTS[1]));
-    let n = r.len() as f64;
-    let idle = |v: &[f64]| v.iter().filter(|s| **s < 5.0).count() as f64 / n;
-    let either = r.iter().zip(&l).filter(|(a, b)| **a >= 5.0 || **b >= 5.0);
-    let (mut any, mut both) = (0usize, 0usize);
-    for (a, b) in either {
-        any += 1;
-        both += usize::from(*a >= 5.0 && *b >= 5.0);
-    }
-    let above = p
-        .iter()
-        .map(|f| (f[WRISTS[0]][1] - f[HEAD][1]).max(f[WRISTS[1]][1] - f[HEAD][1]))
-        .fold(f64::NEG_INFINITY, f64::max);
-    Liveliness {
-        wrist_speed_mean: r.iter().chain(&l).sum::<f64>() / (2.0 * n),
-        idle: [idle(&r), idle(&l)],
-        both_hands: both as f64 / any.max(1) as f64,
-        head_speed: speed(HEAD).iter().sum::<f64>() / n,
-        wrist_above_head: above,
-    }
+    use qpgesture::eval::{liveliness, positions};
+    let at_fps = positions(m, liveliness::FPS).expect("eval positions");
+    let at_source = positions(m, m.fps).expect("eval positions");
+    liveliness::liveliness(&at_fps, &at_source).expect("at least two frames")
 }
+
+pub use qpgesture::eval::liveliness::Liveliness;

@@ -51,9 +51,9 @@ const FIXED: [(usize, &str, usize, f64, Option<f64>); 14] = [
 const DRIFT_ARM: [(usize, usize, f64); 8] = [
     (0, 2, 2.0),  // Shoulder.Z: the shoulder rises and falls
     (1, 0, 10.0), // Arm.X: the elbow swings forward and back
-    (1, 1, 13.0), // Arm.Y: the hand moves in and out
+    (1, 1, 15.0), // Arm.Y: the hand moves in and out
     (1, 2, 6.0),  // Arm.Z: the elbow opens sideways
-    (2, 1, 14.0), // ForeArm.Y: the elbow bends
+    (2, 1, 12.0), // ForeArm.Y: the elbow bends
     (3, 0, 8.0),  // Hand.X
     (3, 1, 8.0),  // Hand.Y
     (3, 2, 8.0),  // Hand.Z

@@ -20,11 +20,11 @@ pub const ARM_REST: LimbPose = [
     [0.0, 8.0, 9.0],
 ];
 /// Gesture space for beats: the elbow a little out from the shoulder, the forearm forward at
-/// belly height (elbow at (−25, 32, 4), wrist at (−22, 37, 29) cm).
+/// belly height (elbow at (−25, 32, 4), wrist at (−22, 33, 29) cm).
 pub const ARM_READY: LimbPose = [
     [0.0, 0.0, 0.0],
     [-15.0, 9.0, 76.0],
-    [0.0, 85.0, 0.0],
+    [0.0, 75.0, 0.0],
     [0.0, -8.0, 1.0],
 ];
 /// A beat lifts the forearm (the elbow swings back and bends) and the hand (radial deviation)
@@ -32,24 +32,24 @@ pub const ARM_READY: LimbPose = [
 /// offsets, added to the base.
 pub const BEAT_LIFT: LimbPose = [
     [0.0; 3],
-    [-12.0, 0.0, 0.0],
-    [0.0, 14.0, 0.0],
+    [-14.0, 0.0, 0.0],
+    [0.0, 16.0, 0.0],
     [0.0, 12.0, 0.0],
 ];
 /// The rebound is this share of the lift.
 pub const BEAT_REBOUND: f64 = 0.3;
 pub const BEAT_DROP: LimbPose = [
     [0.0; 3],
-    [13.0, 0.0, 0.0],
-    [0.0, -17.0, 0.0],
+    [15.0, 0.0, 0.0],
+    [0.0, -19.0, 0.0],
     [0.0, -14.0, 0.0],
 ];
 /// Half-widths (degrees) of the uniform offsets that place each beat's base around the ready
 /// pose (right arm; mirrored for the left), so that no two beats share a path.
 pub const BEAT_BASE_SPREAD: LimbPose = [
     [0.0, 2.0, 2.5],
-    [18.0, 22.0, 12.0],
-    [0.0, 30.0, 0.0],
+    [14.0, 24.0, 16.0],
+    [0.0, 22.0, 0.0],
     [10.0, 14.0, 14.0],
 ];
 /// Half-widths of the offset added to every pose of one keyword gesture instance (its place
