@@ -54,9 +54,9 @@ const DRIFT_ARM: [(usize, usize, f64); 8] = [
     (1, 1, 15.0), // Arm.Y: the hand moves in and out
     (1, 2, 6.0),  // Arm.Z: the elbow opens sideways
     (2, 1, 12.0), // ForeArm.Y: the elbow bends
-    (3, 0, 8.0),  // Hand.X
-    (3, 1, 8.0),  // Hand.Y
-    (3, 2, 8.0),  // Hand.Z
+    (3, 0, 6.0),  // Hand.X
+    (3, 1, 6.0),  // Hand.Y
+    (3, 2, 6.0),  // Hand.Z
 ];
 const DRIFT_BODY: [(usize, &str, usize, f64); 8] = [
     (SPINE, "Spine", 0, 1.0),

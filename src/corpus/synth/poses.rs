@@ -54,12 +54,7 @@ pub const BEAT_BASE_SPREAD: LimbPose = [
 ];
 /// Half-widths of the offset added to every pose of one keyword gesture instance (its place
 /// varies, its shape is kept).
-pub const KEYWORD_SPREAD: LimbPose = [
-    [0.0; 3],
-    [5.0, 6.0, 5.0],
-    [0.0, 8.0, 0.0],
-    [4.0, 5.0, 5.0],
-];
+pub const KEYWORD_SPREAD: LimbPose = [[0.0; 3], [5.0, 6.0, 5.0], [0.0, 8.0, 0.0], [4.0, 5.0, 5.0]];
 
 pub const HEAD_NEUTRAL: LimbPose = [[0.0; 3]; 4];
 
@@ -128,7 +123,7 @@ pub fn shape(kind: GestureKind) -> Shape {
     match kind {
         G::PointSelf => single(
             Use::OneArm,
-            arm([-8.0, 23.0, 48.0], [8.0, 103.0, 0.0], [0.0, 45.0, 32.0]),
+            arm([-2.0, 18.0, 58.0], [8.0, 95.0, 0.0], [0.0, 40.0, 32.0]),
             arm([-17.0, 32.0, 34.0], [22.0, 114.0, 0.0], [0.0, 45.0, 18.0]),
         ),
         G::PointForward => single(
@@ -139,7 +134,7 @@ pub fn shape(kind: GestureKind) -> Shape {
         G::Inclusive => single(
             Use::BothArms,
             arm([-34.0, -20.0, 78.0], [10.0, 77.0, 0.0], [0.0, -10.0, 20.0]),
-            arm([-14.0, 28.0, 37.0], [22.0, 112.0, 0.0], [0.0, 45.0, 26.0]),
+            arm([-23.0, 11.0, 61.0], [22.0, 102.0, 0.0], [0.0, 43.0, 43.0]),
         ),
         G::Spread => single(
             Use::BothArms,

@@ -559,8 +559,7 @@ impl Scheduler<'_> {
         } else {
             Follow::Any
         };
-        let base =
-            base.unwrap_or_else(|| limb.side(&poses::add(&ARM_READY, &var.beat_base[a])));
+        let base = base.unwrap_or_else(|| limb.side(&poses::add(&ARM_READY, &var.beat_base[a])));
         let amp = self.style.amplitude * share * var.beat_amp[a];
         let up = poses::add(&base, &limb.side(&scale_offset(&BEAT_LIFT, amp)));
         let down = poses::add(&base, &limb.side(&scale_offset(&BEAT_DROP, amp)));

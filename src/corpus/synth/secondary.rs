@@ -62,9 +62,7 @@ impl HeadBeats {
 
     /// Adds the head beats' Euler offsets at time `t` to `angles`.
     pub fn add_to(&self, t: f64, angles: &mut [[f64; 3]; JOINT_COUNT]) {
-        let first = self
-            .beats
-            .partition_point(|b| b.time < t - HALF_WIDTH_S);
+        let first = self.beats.partition_point(|b| b.time < t - HALF_WIDTH_S);
         for b in self.beats[first..]
             .iter()
             .take_while(|b| b.time < t + HALF_WIDTH_S)
