@@ -136,6 +136,19 @@ pub fn world_rotations(m: &Motion) -> Vec<Vec<Quat>> {
 
 /// World position (cm) of joint `j`'s end site (or of the joint itself without one), per frame.
 pub fn end_positions(m: &Motion, world: &[Vec<Quat>], j: usize) -> Vec<[f64; 3]> {
+    let tip = m.skeleton.joints[j].end_site.unwrap_or([0.0; 3]);
+    joint_positions(m, world, j)
+        .into_iter()
+        .zip(world)
+        .map(|(p, w)| {
+            let d = w[j].rotate(tip);
+            [p[0] + d[0], p[1] + d[1], p[2] + d[2]]
+        })
+        .collect()
+}
+
+/// World position (cm) of joint `j` itself, per frame.
+pub fn joint_positions(m: &Motion, world: &[Vec<Quat>], j: usize) -> Vec<[f64; 3]> {
     let chain: Vec<usize> = {
         let mut c = vec![j];
         while let Some(p) = m.skeleton.joints[*c.last().expect("chain")].parent {
@@ -159,11 +172,13 @@ pub fn end_positions(m: &Motion, world: &[Vec<Quat>], j: usize) -> Vec<[f64; 3]>
                 let d = r.rotate(off);
                 pos = [pos[0] + d[0], pos[1] + d[1], pos[2] + d[2]];
             }
-            let tip = m.skeleton.joints[j].end_site.unwrap_or([0.0; 3]);
-            let d = w[j].rotate(tip);
-            [pos[0] + d[0], pos[1] + d[1], pos[2] + d[2]]
+            pos
         })
         .collect()
+}
+
+pub fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
 }
 
 /// Frame RMS over `hop`-sample frames.
@@ -194,3 +209,14 @@ pub fn span(v: &Value) -> (f64, f64) {
         v[1].as_f64().expect("span end"),
     )
 }
+
+/// Liveliness of a take: `qpgesture eval`'s measures (positions at 15 fps; frame steps at the
+/// file's own rate).
+pub fn liveliness(m: &Motion) -> Liveliness {
+    use qpgesture::eval::{liveliness, positions};
+    let at_fps = positions(m, liveliness::FPS).expect("eval positions");
+    let at_source = positions(m, m.fps).expect("eval positions");
+    liveliness::liveliness(&at_fps, &at_source).expect("at least two frames")
+}
+
+pub use qpgesture::eval::liveliness::Liveliness;
