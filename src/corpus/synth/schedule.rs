@@ -917,6 +917,39 @@ mod tests {
     }
 
     #[test]
+    fn beats_are_two_handed_and_rest_only_on_long_pauses() {
+        // Beats every 0.9 s, a 4 s pause, then beats again.
+        let mut words: Vec<Word> = (0..6)
+            .map(|k| word("box", 1.5 + 0.9 * k as f64, None))
+            .collect();
+        words.extend((0..6).map(|k| word("box", 10.0 + 0.9 * k as f64, None)));
+        let plan = schedule(&words, &style(), 16.0, &mut ChaCha8Rng::seed_from_u64(1));
+        let beats: Vec<&Event> = plan
+            .events
+            .iter()
+            .filter(|e| e.kind == Kind::Beat)
+            .collect();
+        assert!(beats.len() >= 8, "{}", beats.len());
+        assert!(beats.iter().all(|e| e.limbs[0] == Limb::Right));
+        let two = beats
+            .iter()
+            .filter(|e| e.limbs == [Limb::Right, Limb::Left])
+            .count();
+        assert!(two * 10 >= beats.len() * 6, "{two} of {}", beats.len());
+        // Within a run the dominant arm flows on; it retracts only before the pause and at the end.
+        let retracting: Vec<f64> = beats
+            .iter()
+            .filter(|e| e.phases.retraction.is_some())
+            .map(|e| e.time)
+            .collect();
+        assert!(
+            !retracting.is_empty() && retracting.len() <= 2,
+            "{retracting:?}"
+        );
+        assert!(retracting.iter().all(|&t| t > 5.0), "{retracting:?}");
+    }
+
+    #[test]
     fn a_beat_never_blocks_a_keyword() {
         let words = vec![
             word("box", 1.2, None),
