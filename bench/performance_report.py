@@ -13,8 +13,8 @@ import json
 import pathlib
 import sys
 
-# The DESIGN.md §8 targets the tables are read against.
-TARGETS = """DESIGN.md §8 sets the targets: matching under 1 ms per step (p99, one core) on a 4-hour
+# The project's targets the tables are read against.
+TARGETS = """The project's targets: matching under 1 ms per step (p99, one core) on a 4-hour
 database; at least 100 concurrent real-time streams on 2 cores, audio and text, with p99 step
 compute under 50 ms; under 2 MB per stream; a 4-hour database under 300 MB resident."""
 
@@ -352,7 +352,7 @@ class Report:
         self.w(f"The default database holds {minutes:.1f} minutes of motion (mirrored copies included), not the")
         b = self.out / "build"
         rate = read_json(b / "corpus.json")["audio_seconds"] / read_json(b / "build_db_time.json")["wall_s"]
-        self.w("4 hours of the DESIGN.md target, which this run does not build (2 hours of takes mirrored: at")
+        self.w("4 hours of the target, which this run does not build (2 hours of takes mirrored: at")
         self.w(f"the `build-db` rate above, {2 * 3600 / rate / 60:.0f} minutes, plus the corpus).")
         bench = {hours_key(p.stem): read_json(p) for p in (self.out / "bench").glob("step_*h.json")}
         if 4.0 in bench:

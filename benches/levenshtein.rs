@@ -1,4 +1,4 @@
-//! One matching step's audio distances on the paper's 4-hour database (DESIGN.md §8): one query
+//! One matching step's audio distances on the paper's 4-hour database (the size the 1 ms step target is set for): one query
 //! window against 108,000 windows of 9 symbols over a 102,400-symbol alphabet, keeping the
 //! per-code minimum over 512 codes. Bit-parallel against the textbook dynamic programme.
 //!

@@ -1,4 +1,4 @@
-//! One full matching step (DESIGN.md §6, §8) on a synthetic 4-hour database of the paper's sizes:
+//! One full matching step on a synthetic 4-hour database of the paper's sizes:
 //! 108,000 code positions in clips of 20–80, 512 codes, 384-d text over deduplicated sentences,
 //! 16-d phase per frame, 135-d signatures, and audio windows laid out as
 //! `QPGESTURE_BENCH_AUDIO` says ([`AudioLayout`]): `default` (the default database's 16 tokens

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The performance report, measured and written in one run (issue 5, item 3):
+# The performance report, measured and written in one run:
 #
 #   bash scripts/performance.sh [--quick] [OUT_DIR]        (OUT_DIR default: out/performance)
 #

@@ -1,5 +1,5 @@
 //! `build-db` on a small synthetic corpus with the default models: the pipeline's rules
-//! (DESIGN.md §5) checked on what the database file holds. Skipped when the default text encoder
+//! checked on what the database file holds. Skipped when the default text encoder
 //! (made by `scripts/setup.sh`) is absent.
 
 use indicatif::ProgressBar;

@@ -1,4 +1,4 @@
-//! Offline generation (issue 3, items 4–5): the step engine over the embedded default database
+//! Offline generation: the step engine over the embedded default database
 //! with the default models. Skipped with a note when setup has not made them
 //! (`scripts/setup.sh` builds `models/default/synthetic.qpgdb` and exports the text encoder).
 

@@ -1,5 +1,5 @@
 //! The bit-parallel Levenshtein distance equals the textbook dynamic programme on random pairs
-//! (issue 3, "Done when"), and the per-code minimum equals a naive loop.
+//! (the exactness the index promises), and the per-code minimum equals a naive loop.
 
 use qpgesture::matching::levenshtein::{levenshtein_dp, min_per_code, QueryMasks, NO_POSITION};
 use rand::{Rng, SeedableRng};

@@ -1,4 +1,4 @@
-//! The rules of one matching step (DESIGN.md §6) on small hand-built databases.
+//! The rules of one matching step on small hand-built databases.
 
 use qpgesture::matching::matcher::{
     pose_order_table, Ablation, AudioMetric, Controls, FirstCode, HeightConstraint, MatchData,

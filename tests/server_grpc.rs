@@ -1,4 +1,4 @@
-//! The gRPC server end to end (issue 4): the release binary on port 0 and a tonic client.
+//! The gRPC server end to end: the release binary on port 0 and a tonic client.
 //! Skipped with a note when setup has not made the default database and text encoder.
 
 mod server_common;

@@ -1,4 +1,4 @@
-//! The HTTP API (issue 4, item 4) against the release binary on port 0: health, readiness,
+//! The HTTP API against the release binary on port 0: health, readiness,
 //! `/v1/info`, `/metrics`, and `POST /v1/generate` with a WAV body (BVH of the audio's length)
 //! or a JSON body with words (offline `generate`'s codes); bad bodies get 400 with a JSON error.
 //! Skipped with a note when setup has not made the default models.

@@ -1,4 +1,4 @@
-//! The WebSocket stream at `/v1/stream` (issue 4, item 4) against the release binary on port
+//! The WebSocket stream at `/v1/stream` against the release binary on port
 //! 0: a stream of a synthetic take in 100 ms binary frames with its words gets the header,
 //! every step and the end, with offline `generate`'s codes; bad input gets an error message
 //! and its close code while a healthy stream on the same server finishes; a client that leaves

@@ -1,4 +1,4 @@
-//! The streaming session (issue 4, item 2) against offline generation: for the same audio, words
+//! The streaming session against offline generation: for the same audio, words
 //! and seed, a stream fed in chunks gives `generate`'s codes and frames. Skipped with a note
 //! when setup has not made the default database and text encoder.
 

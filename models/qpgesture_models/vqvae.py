@@ -1,4 +1,4 @@
-"""The gesture VQ-VAE (paper §3.1, Fig. 3, Eq. 1–4; DESIGN.md §4.3).
+"""The gesture VQ-VAE (paper §3.1, Fig. 3, Eq. 1–4).
 
 Layout (after Bailando / Jukebox, which the paper follows):
 

@@ -1,4 +1,4 @@
-"""The gRPC API from Python (issue 4): stubs generated from proto/ at test time with grpcio-tools,
+"""The gRPC API from Python: stubs generated from proto/ at test time with grpcio-tools,
 against the release server on port 0.
 
 A synthetic take (speaker seed 5, 15 s) is streamed in 100 ms chunks with its words; the stream

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 /// The `format` value of every header.
 pub const FORMAT_NAME: &str = "qpgesture-db";
 
-/// How the per-position features were sampled (DESIGN.md §5).
+/// How the per-position features were sampled.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Settings {
     /// Audio window: `audio_window_samples` tokens, `1 / audio_samples_per_code` codes apart,
@@ -141,8 +141,8 @@ impl Settings {
     }
 }
 
-/// A new database's audio window (DESIGN.md §5: "the window width and sampling are
-/// settings"): 16 tokens half a code apart, ±3.75 codes around the code centre. Twice the
+/// A new database's audio window (the paper gives the window's width, not how it is sampled, so
+/// that is a setting): 16 tokens half a code apart, ±3.75 codes around the code centre. Twice the
 /// tokens of the 9 code centres give the Levenshtein distance more to rank windows by; with the
 /// 16 × 16 quantizer they made the matched segments follow the speech's beats more often
 /// (README, "Where this departs from the paper"). 16 is the widest window the sliding pass takes

@@ -1,4 +1,4 @@
-//! The motion database (DESIGN.md §5): one versioned, checksummed, little-endian file, memory-
+//! The motion database: one versioned, checksummed, little-endian file, memory-
 //! mapped when loaded, that hands the matcher its borrowed structure-of-arrays view
 //! ([`MatchParts`](crate::matching::matcher::MatchParts)).
 //!

@@ -1,4 +1,4 @@
-//! The step engine (DESIGN.md §6–§7): speech in, gesture steps and frames out, incrementally.
+//! The step engine: speech in, gesture steps and frames out, incrementally.
 //!
 //! - [`plan`]: which tokens and words each step matches, and when a step is ready.
 //! - [`generator`]: the matcher driven step after step, its state carried along.

@@ -1,8 +1,8 @@
 //! Which test audio and words each step matches against, and when a step is ready.
 //!
 //! Step `k` emits codes `4k..4k+4`, frames `32k..32k+32` from the start of the speech. It is
-//! matched at its first code, exactly as a database position is sampled (DESIGN.md §5,
-//! [`sampling`]): the audio window is the tokens nearest the window times
+//! matched at its first code, exactly as a database position is sampled
+//! ([`sampling`]): the audio window is the tokens nearest the window times
 //! ([`Settings::audio_window_offsets`](crate::database::Settings::audio_window_offsets)) around
 //! the code centre `(32k + 4) / 60` s, and the text context is the words whose centre lies within
 //! `text_radius_codes` codes of it (the paper's 0.5 s in a new database).

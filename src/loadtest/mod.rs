@@ -1,5 +1,5 @@
 //! `qpgesture loadtest`: N concurrent gRPC streams paced at real time against a running server,
-//! measuring what a real-time client sees (issue 4, item 8).
+//! measuring what a real-time client sees.
 //!
 //! Each stream plays a WAV looped (or cut) to a fixed length, starting at its own place in the
 //! loop so that the streams do not all send the same audio and words at the same instant. Audio

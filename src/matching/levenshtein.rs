@@ -1,5 +1,4 @@
-//! Levenshtein distance between a query window of audio symbols and many database windows
-//! (DESIGN.md §6, step 2).
+//! Levenshtein distance between a query window of audio symbols and many database windows.
 //!
 //! A symbol is a folded token pair `g0·|G1| + g1`, so the alphabet is large (320·320 = 102,400 in
 //! the paper) and any `u32` is accepted. The fast path is the bit-vector algorithm of Myers (1999)

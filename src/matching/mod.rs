@@ -1,4 +1,4 @@
-//! Matching (DESIGN.md §6): the pieces of one matching step.
+//! Matching: the pieces of one matching step.
 
 pub mod levenshtein;
 pub mod matcher;

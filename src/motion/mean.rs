@@ -1,5 +1,5 @@
 //! The mean pose of a set of poses: the base for joints the features do not carry
-//! (DESIGN.md §3: "joints outside the 15 hold their corpus mean rotation").
+//! (joints outside the 15 canonical ones hold their corpus mean rotation).
 
 use super::rotation::Quat;
 use super::Pose;

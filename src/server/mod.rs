@@ -1,4 +1,4 @@
-//! The streaming server (DESIGN.md §7): thin gRPC and HTTP/WebSocket front ends over the stream
+//! The streaming server: thin gRPC and HTTP/WebSocket front ends over the stream
 //! session core.
 //!
 //! - [`config`]: addresses, databases, limits.

@@ -1,4 +1,4 @@
-//! The streaming session (DESIGN.md §7): the step engine fed chunk by chunk, with the bounded
+//! The streaming session: the step engine fed chunk by chunk, with the bounded
 //! word wait, for any front end.
 //!
 //! - [`pcm`]: audio bytes to samples.

@@ -1,4 +1,4 @@
-//! One stream of speech through the step engine (DESIGN.md §7), knowing nothing of gRPC or
+//! One stream of speech through the step engine, knowing nothing of gRPC or
 //! WebSocket: the front ends hand it audio bytes, words and the time, and send on what it gives.
 //!
 //! Audio is decoded, resampled to 16 kHz and quantized chunk by chunk, each exactly as the batch

@@ -1,4 +1,4 @@
-//! Per code: its signature, pose order, frequency and joint heights (DESIGN.md §5).
+//! Per code: its signature, pose order, frequency and joint heights.
 
 use crate::models::VqvaeDecoder;
 use crate::motion::{apply_features, Frame, JointMap, Pose, Quat, Skeleton, Standardizer};

@@ -1,4 +1,4 @@
-//! `build-db`: a corpus folder and a model set to database [`Contents`] (DESIGN.md §5).
+//! `build-db`: a corpus folder and a model set to database [`Contents`].
 //!
 //! - Takes are read one at a time (their mirror image added when asked), resampled to 60 fps.
 //! - Frames are standardised with the VQ-VAE's own mean and std (its card's), the space its

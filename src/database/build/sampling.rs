@@ -1,4 +1,4 @@
-//! Where a code position samples audio tokens, words and phase windows (DESIGN.md §5).
+//! Where a code position samples audio tokens, words and phase windows.
 //!
 //! A position's code covers frames `[f, f + 8)` of its take; its centre is at `(f + 4) / 60` s.
 //! Times are in seconds from the take's start.

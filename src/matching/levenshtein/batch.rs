@@ -7,7 +7,7 @@ use crate::{Error, Result};
 pub const NO_POSITION: u32 = u32::MAX;
 
 /// Per code id, the smallest distance between the query and the windows holding that code, and
-/// the position of that window (DESIGN.md §6, step 2), without allocating.
+/// the position of that window, without allocating.
 ///
 /// A window that shares no symbol with the query is at distance max(m, width) and skips the
 /// bit-vector pass; with a large alphabet that is most windows, so the cost depends on the data

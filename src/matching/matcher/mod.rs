@@ -1,4 +1,4 @@
-//! One matching step of QPGesture (DESIGN.md §6; paper §3.2–3.3, §4.3) as a pure core: no I/O,
+//! One matching step of QPGesture (paper §3.2–3.3, §4.3) as a pure core: no I/O,
 //! no allocation per step.
 //!
 //! [`MatchData`] is a borrowed, structure-of-arrays view of a motion database (a memory-mapped

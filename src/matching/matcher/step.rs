@@ -1,4 +1,4 @@
-//! The step itself (DESIGN.md §6, steps 1–6) over reusable scratch.
+//! The step itself (pose ranks, audio pass, text pass, rank sums, phase guidance, the pick) over reusable scratch.
 
 use super::audio::{cosine_min, levenshtein_min};
 use super::candidates::Source;
