@@ -115,18 +115,7 @@ fn run(
         Some(r) => Some(Retargeter::new(&served.skeleton, &served.map, r.clone())?),
         None => None,
     };
-    let joints = rig.as_deref().map_or_else(Vec::new, |r| {
-        r.skeleton
-            .joints
-            .iter()
-            .map(|j| JointInfo {
-                name: j.name.clone(),
-                parent: j.parent,
-                offset: j.offset,
-                rest_rotation: Some([j.rest.w, j.rest.x, j.rest.y, j.rest.z]),
-            })
-            .collect()
-    });
+    let joints = rig.as_deref().map_or_else(Vec::new, JointInfo::of_rig);
     Ok(GenerateResult {
         database: served.name.clone(),
         total_frames: generation.frames.len() as u64,

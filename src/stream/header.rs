@@ -14,6 +14,22 @@ pub struct JointInfo {
     pub rest_rotation: Option<[f64; 4]>,
 }
 
+impl JointInfo {
+    /// A target rig's joints, in its frames' order, with their rest rotations.
+    pub fn of_rig(rig: &crate::retarget::Rig) -> Vec<JointInfo> {
+        rig.skeleton
+            .joints
+            .iter()
+            .map(|j| JointInfo {
+                name: j.name.clone(),
+                parent: j.parent,
+                offset: j.offset,
+                rest_rotation: Some([j.rest.w, j.rest.x, j.rest.y, j.rest.z]),
+            })
+            .collect()
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct StreamHeader {
     pub database: String,
@@ -55,16 +71,7 @@ impl Session {
             ),
             Some(rig) => (
                 rig.name.clone(),
-                rig.skeleton
-                    .joints
-                    .iter()
-                    .map(|j| JointInfo {
-                        name: j.name.clone(),
-                        parent: j.parent,
-                        offset: j.offset,
-                        rest_rotation: Some([j.rest.w, j.rest.x, j.rest.y, j.rest.z]),
-                    })
-                    .collect(),
+                JointInfo::of_rig(rig),
                 crate::retarget::take::rest_bvh(rig),
             ),
         };
