@@ -6,7 +6,7 @@
 //! over 320 × 320 = 102,400 symbols).
 //! `QPGESTURE_BENCH_HOURS=H` (default 4) generates H hours instead: 27,000 positions per hour,
 //! the clips and the distinct sentences growing with it, everything else as at 4 hours; each size
-//! is deterministic, and 4 hours is the database the README's numbers were measured on.
+//! is deterministic, and 4 hours is the database of docs/PERFORMANCE.md's matching figures.
 //!
 //! The matcher runs on the data as `Database::match_data` hands it out: with the
 //! [`MatchIndex`] (sliding audio index, compact text) built once. Before timing, the first 100

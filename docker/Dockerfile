@@ -5,7 +5,7 @@
 #   docker build -f docker/Dockerfile -t qpgesture .
 #   docker run --rm -p 50051:50051 -p 8080:8080 qpgesture
 #
-# Not built here: the development machine has no Docker engine (see docker/README.md).
+# No test builds this image (see docker/README.md).
 
 ARG RUST_VERSION=1.95
 ARG DEBIAN=bookworm

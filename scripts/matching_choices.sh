@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# A reduced study of three matching details (README, "Whose choice each matching detail is"):
+# A reduced study of three matching details (docs/ARCHITECTURE.md, "Whose choice each matching
+# detail is"):
 # the tie order (random / lowest id), the text context (0.40 s / the paper's 0.5 s) and the
 # audio window (this project's 16 half-code tokens / the authors' 11 code starts).
 #

@@ -14,7 +14,7 @@ export class StreamError extends Error {
   }
 }
 
-/** What the server's close codes mean (see the README's WebSocket section). */
+/** What the server's close codes mean (docs/API.md, "Errors" and "WebSocket"). */
 export const CLOSE_CODES = {
   1000: 'normal end',
   1006: 'connection lost',
