@@ -14,4 +14,4 @@ pub mod words;
 pub use audio::{read_wav, read_wav_bytes, WavInfo, SAMPLE_RATE};
 pub use discover::{discover, Discovery, TakeFiles};
 pub use problem::{Problem, Severity};
-pub use words::{read_words, Word};
+pub use words::{parse_words, read_words, Word};

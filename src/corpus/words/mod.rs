@@ -41,12 +41,19 @@ pub fn is_non_word(text: &str) -> bool {
 
 /// Reads a transcript by its extension (`.TextGrid`, `.tsv`, `.json`; case-insensitive).
 pub fn read_words(path: &Path) -> Result<Vec<Word>> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    parse_words(path, &bytes)
+}
+
+/// Reads a transcript held in memory, by the extension of `path` (which also labels errors),
+/// with the same checks as [`read_words`].
+pub fn parse_words(path: &Path, bytes: &[u8]) -> Result<Vec<Word>> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .unwrap_or_default()
         .to_ascii_lowercase();
-    let text = read_text(path)?;
+    let text = text::decode(path, bytes)?;
     let entries = match ext.as_str() {
         "textgrid" => textgrid::parse(path, &text)?,
         "tsv" | "csv" => tsv::parse(path, &text)?,
@@ -144,6 +151,17 @@ mod tests {
             let err = finish(Path::new("w.tsv"), vec![entry(7, "x", s, e)]).unwrap_err();
             assert!(err.to_string().starts_with("w.tsv:7:"), "{err}");
         }
+    }
+
+    #[test]
+    fn bytes_read_by_the_extension_of_their_name() {
+        let tsv = "0.5\t1.0\tfirst\n";
+        let words = parse_words(Path::new("w.TSV"), tsv.as_bytes()).unwrap();
+        assert_eq!(words[0].text, "first");
+        let json = br#"[{"text":"a","start":0,"end":1}]"#;
+        assert_eq!(parse_words(Path::new("w.json"), json).unwrap()[0].end, 1.0);
+        let err = parse_words(Path::new("w.txt"), b"a").unwrap_err();
+        assert!(err.to_string().contains("not a transcript"), "{err}");
     }
 
     #[test]
