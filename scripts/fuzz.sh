@@ -84,7 +84,8 @@ session_db() {
     [ -x "$bin" ] || return 1
     work="$(mktemp -d)"
     "$bin" synth-corpus --out "$work/synth" --minutes 0.1334 --take-seconds 8 --seed 1 >/dev/null
-    "$bin" build-db --corpus "$work/synth" --out "$work/db.qpgdb" >/dev/null
+    "$bin" build-db --corpus "$work/synth" --models "$repo/models/default" --out "$work/db.qpgdb" \
+      >/dev/null
     mv "$work/db.qpgdb" "$db"
     rm -rf "$work"
   fi
@@ -109,7 +110,7 @@ for t in "${selected[@]}"; do
       summary+=("$(printf '%-16s SKIPPED (no release binary)' "$name")")
       continue
     fi
-    env=(QPGESTURE_DB="$db")
+    env=(QPGESTURE_DB="$db" QPGESTURE_MODELS="$repo/models/default")
   fi
   echo "==> $name: $seconds s"
   status=0

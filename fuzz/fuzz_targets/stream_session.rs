@@ -77,12 +77,16 @@ fn requests(mut data: &[u8]) -> Vec<Result<Inbound>> {
         let mut request = match pb::StreamRequest::decode_length_delimited(&mut data) {
             Ok(r) => r,
             Err(e) => {
-                out.push(Err(Error::invalid(format!("a message that does not decode: {e}"))));
+                out.push(Err(Error::invalid(format!(
+                    "a message that does not decode: {e}"
+                ))));
                 break;
             }
         };
         if let Some(pb::stream_request::Event::Audio(chunk)) = &mut request.event {
-            chunk.data.truncate(MAX_CHUNK_BYTES.min(MAX_AUDIO_BYTES - audio));
+            chunk
+                .data
+                .truncate(MAX_CHUNK_BYTES.min(MAX_AUDIO_BYTES - audio));
             if chunk.data.is_empty() && audio == MAX_AUDIO_BYTES {
                 continue;
             }

@@ -12,7 +12,10 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     for w in &words {
-        assert!(w.start.is_finite() && w.end.is_finite() && w.start >= 0.0, "{w:?}");
+        assert!(
+            w.start.is_finite() && w.end.is_finite() && w.start >= 0.0,
+            "{w:?}"
+        );
         assert!(w.start <= w.end, "{w:?}");
         assert!(!is_non_word(&w.text), "{w:?}");
     }

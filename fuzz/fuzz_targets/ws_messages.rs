@@ -27,7 +27,15 @@ fn server() -> &'static AppState {
         };
         let metrics = Arc::new(Metrics::new());
         let (databases, text) = (BTreeMap::new(), BTreeMap::new());
-        AppState::new(databases, String::new(), Limits::default(), pool, metrics, text, rigs)
+        AppState::new(
+            databases,
+            String::new(),
+            Limits::default(),
+            pool,
+            metrics,
+            text,
+            rigs,
+        )
     })
 }
 
