@@ -83,10 +83,11 @@ session_db() {
   if [ ! -f "$db" ]; then
     [ -x "$bin" ] || return 1
     work="$(mktemp -d)"
-    "$bin" synth-corpus --out "$work/synth" --minutes 0.1334 --take-seconds 8 --seed 1 >/dev/null
+    "$bin" synth-corpus --out "$work/synth" --minutes 0.1334 --take-seconds 8 --seed 1 \
+      >/dev/null || return 1
     "$bin" build-db --corpus "$work/synth" --models "$repo/models/default" --out "$work/db.qpgdb" \
-      >/dev/null
-    mv "$work/db.qpgdb" "$db"
+      >/dev/null || return 1
+    mv "$work/db.qpgdb" "$db" || return 1
     rm -rf "$work"
   fi
   echo "$db"
@@ -106,8 +107,9 @@ for t in "${selected[@]}"; do
   env=()
   if [ "$name" = stream_session ]; then
     if ! db="$(session_db)"; then
-      echo "SKIP $name: no target/release/qpgesture to build its database (scripts/setup.sh)"
-      summary+=("$(printf '%-16s SKIPPED (no release binary)' "$name")")
+      echo "FAILED $name: cannot build its database with target/release/qpgesture (scripts/setup.sh)"
+      failed=1
+      summary+=("$(printf '%-16s FAILED  (no database)' "$name")")
       continue
     fi
     env=(QPGESTURE_DB="$db" QPGESTURE_MODELS="$repo/models/default")
