@@ -146,8 +146,10 @@ pub fn parse(what: &str, bytes: &[u8]) -> Result<Header> {
     Ok(header)
 }
 
-/// Element types that any bit pattern is a valid value of and that have no padding.
-pub trait Plain: Copy + 'static {
+/// The element types of a section: plain old data (`bytemuck::Pod`: no padding, and every bit
+/// pattern a valid value, which the unsafe `Pod` impls promise), tagged with their [`DType`].
+/// Implemented for u8, u16, u32 and f32.
+pub trait Plain: bytemuck::Pod {
     const DTYPE: DType;
 }
 impl Plain for u8 {
@@ -163,31 +165,23 @@ impl Plain for f32 {
     const DTYPE: DType = DType::F32;
 }
 
-/// Borrows `bytes` as a slice of `T` in place.
+/// Borrows `bytes` as a slice of `T` in place (`bytemuck` checks length and alignment).
 ///
 /// Fails (never panics) when the length is not a multiple of `T`'s size or the start is not
 /// aligned for `T`. The file is little-endian; on a big-endian machine this refuses.
 pub fn cast<T: Plain>(bytes: &[u8]) -> Result<&[T]> {
-    let size = std::mem::size_of::<T>();
     if cfg!(target_endian = "big") {
         return Err(Error::Unavailable(
             "databases are little-endian; this machine is big-endian".into(),
         ));
     }
-    if !bytes.len().is_multiple_of(size)
-        || !(bytes.as_ptr() as usize).is_multiple_of(std::mem::align_of::<T>())
-    {
-        return Err(Error::Internal(format!(
-            "section of {} bytes at a misaligned address for {}-byte elements",
+    bytemuck::try_cast_slice(bytes).map_err(|e| {
+        Error::Internal(format!(
+            "section of {} bytes at a misaligned address for {}-byte elements ({e})",
             bytes.len(),
-            size
-        )));
-    }
-    // SAFETY: the pointer is non-null and aligned for T (checked above), the range lies inside
-    // `bytes` (len / size elements of size bytes), `T: Plain` is only implemented for u8, u16,
-    // u32 and f32, for which every bit pattern is a valid value, and the returned slice borrows
-    // `bytes`, so it cannot outlive the memory nor see it mutated (the map is read-only).
-    Ok(unsafe { std::slice::from_raw_parts(bytes.as_ptr().cast::<T>(), bytes.len() / size) })
+            std::mem::size_of::<T>()
+        ))
+    })
 }
 
 #[cfg(test)]

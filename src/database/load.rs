@@ -52,12 +52,7 @@ impl Storage {
         match self {
             Storage::Map(m) => m,
             Storage::Owned { words, len } => {
-                // SAFETY: any initialised memory may be read as bytes (alignment 1), and
-                // `len <= 4 · words.len()` by construction in `from_bytes`; the slice borrows
-                // `words`.
-                let all = unsafe {
-                    std::slice::from_raw_parts(words.as_ptr().cast::<u8>(), words.len() * 4)
-                };
+                let all: &[u8] = bytemuck::cast_slice(words);
                 &all[..(*len).min(all.len())]
             }
         }

@@ -1,6 +1,7 @@
-//! Step 2: per code, the smallest audio distance over the eligible positions holding it, and
-//! that position (ties: the first position).
+//! The audio pass: per code, the smallest audio distance over the eligible positions holding it,
+//! and that position (ties: the first position).
 
+use super::cpu::Avx2;
 use super::data::MatchData;
 use crate::matching::levenshtein::{min_per_code, QueryMasks, NO_POSITION};
 use crate::{Error, Result};
@@ -75,10 +76,11 @@ pub(crate) fn norm(x: &[f32]) -> f32 {
 /// operations in the same order (Rust never fuses a multiply and an add), hence the same bits,
 /// with the 8 partial sums in one register instead of two.
 #[inline]
-pub(crate) fn dot_dispatch(avx2: bool, a: &[f32], b: &[f32]) -> f32 {
+pub(crate) fn dot_dispatch(avx2: Option<Avx2>, a: &[f32], b: &[f32]) -> f32 {
     #[cfg(target_arch = "x86_64")]
-    if avx2 {
-        // SAFETY: `avx2` comes from `is_x86_feature_detected!("avx2")` on this CPU.
+    if avx2.is_some() {
+        // SAFETY: an `Avx2` token exists only where run-time detection found AVX2 on this CPU
+        // (see `cpu.rs`), so the AVX2 instructions of `dot_avx2` can run.
         return unsafe { dot_avx2(a, b) };
     }
     let _ = avx2;
@@ -123,7 +125,7 @@ pub(crate) fn cosine_distance(a: &[f32], a_norm: f32, b: &[f32]) -> f32 {
 
 #[cfg(test)]
 mod tests {
-    use super::{dot, dot_dispatch};
+    use super::{dot, dot_dispatch, Avx2};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -131,10 +133,7 @@ mod tests {
     #[test]
     fn dispatched_dot_has_the_same_bits() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
-        #[cfg(target_arch = "x86_64")]
-        let avx2 = std::arch::is_x86_feature_detected!("avx2");
-        #[cfg(not(target_arch = "x86_64"))]
-        let avx2 = false;
+        let avx2 = Avx2::detect();
         for d in [1, 7, 8, 9, 31, 384, 385, 1000] {
             for _ in 0..50 {
                 let scale = [1e-6f32, 1.0, 1e6][rng.random_range(0..3)];

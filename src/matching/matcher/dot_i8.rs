@@ -1,5 +1,7 @@
 //! Exact integer dot products of i8 codes, for the compact text pass (`text.rs`).
 
+use super::cpu::{Avx2, Avx512Vnni};
+
 /// [`dot4_i8`] with AVX2, where the CPU has it: bytes widened to i16 and multiplied pairwise into
 /// i32 (`vpmaddwd`), 16 a register; the compiler does not find this from the portable form, and
 /// the integer sums are the same either way.
@@ -41,40 +43,35 @@ fn dot4_i8_avx2(q: &[i8], s: [&[i8]; 4]) -> [i32; 4] {
     std::array::from_fn(|k| sums[k] + dot_i8(&q[n..], &s[k][n..]))
 }
 
-/// The widest integer dot the CPU runs, detected once per step.
+/// The widest integer dot the CPU runs, detected once per step; each SIMD level carries the token
+/// that proves the CPU has its instructions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) enum DotLevel {
     Portable,
-    Avx2,
+    Avx2(Avx2),
     /// AVX-512 with VNNI: 64 byte products summed into i32 in one instruction.
-    Vnni,
+    Vnni(Avx512Vnni),
 }
 
 impl DotLevel {
     pub(super) fn detect() -> DotLevel {
-        #[cfg(target_arch = "x86_64")]
-        {
-            use std::arch::is_x86_feature_detected as has;
-            if has!("avx512f") && has!("avx512bw") && has!("avx512vnni") {
-                return DotLevel::Vnni;
-            }
-            if has!("avx2") {
-                return DotLevel::Avx2;
-            }
+        if let Some(vnni) = Avx512Vnni::detect() {
+            return DotLevel::Vnni(vnni);
         }
-        DotLevel::Portable
+        Avx2::detect().map_or(DotLevel::Portable, DotLevel::Avx2)
     }
 }
 
-/// [`dot4_i8`] at `level` (which must come from [`DotLevel::detect`], or be lower).
+/// [`dot4_i8`] at `level`.
 #[inline]
 pub(super) fn dot4_i8_dispatch(level: DotLevel, q: &[i8], s: [&[i8]; 4]) -> [i32; 4] {
     #[cfg(target_arch = "x86_64")]
     match level {
-        // SAFETY: `detect` found AVX-512 F, BW and VNNI on this CPU.
-        DotLevel::Vnni => return unsafe { dot4_i8_vnni(q, s) },
-        // SAFETY: `detect` found AVX2 (or more) on this CPU.
-        DotLevel::Avx2 => return unsafe { dot4_i8_avx2(q, s) },
+        // SAFETY: an `Avx512Vnni` token exists only where run-time detection found AVX-512 F,
+        // BW and VNNI on this CPU (see `cpu.rs`).
+        DotLevel::Vnni(_) => return unsafe { dot4_i8_vnni(q, s) },
+        // SAFETY: an `Avx2` token exists only where run-time detection found AVX2 on this CPU.
+        DotLevel::Avx2(_) => return unsafe { dot4_i8_avx2(q, s) },
         DotLevel::Portable => {}
     }
     let _ = level;
@@ -151,7 +148,7 @@ pub(super) fn dot_i8(q: &[i8], s: &[i8]) -> i32 {
 
 #[cfg(test)]
 mod tests {
-    use super::{dot4_i8, dot4_i8_dispatch, dot_i8, DotLevel};
+    use super::{dot4_i8, dot4_i8_dispatch, dot_i8, Avx2, Avx512Vnni, DotLevel};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -176,16 +173,14 @@ mod tests {
             let rows = [&s[0][..], &s[1], &s[2], &s[3]];
             let want: [i32; 4] = std::array::from_fn(|k| dot_i8(&q, rows[k]));
             assert_eq!(dot4_i8(&q, rows), want, "d {d}");
-            for level in [DotLevel::Portable, DotLevel::Avx2, DotLevel::Vnni] {
-                let top = DotLevel::detect();
-                let usable = match top {
-                    DotLevel::Vnni => true,
-                    DotLevel::Avx2 => level != DotLevel::Vnni,
-                    DotLevel::Portable => level == DotLevel::Portable,
-                };
-                if usable {
-                    assert_eq!(dot4_i8_dispatch(level, &q, rows), want, "d {d} {level:?}");
-                }
+            // Every level this CPU runs (the tokens exist only for those).
+            let levels = [
+                Some(DotLevel::Portable),
+                Avx2::detect().map(DotLevel::Avx2),
+                Avx512Vnni::detect().map(DotLevel::Vnni),
+            ];
+            for level in levels.into_iter().flatten() {
+                assert_eq!(dot4_i8_dispatch(level, &q, rows), want, "d {d} {level:?}");
             }
         }
     }

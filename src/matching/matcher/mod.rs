@@ -19,6 +19,7 @@ mod audio;
 mod audio_index;
 mod candidates;
 mod controls;
+mod cpu;
 mod data;
 mod dot_i8;
 mod index;

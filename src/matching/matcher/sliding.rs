@@ -1,4 +1,4 @@
-//! Step 2 over an [`AudioIndex`]: the same per-code minima as
+//! The audio pass over an [`AudioIndex`]: the same per-code minima as
 //! [`min_per_code`](crate::matching::levenshtein::min_per_code), with each symbol's match mask
 //! looked up once per element of the index's sequence instead of once per window holding it.
 //!
@@ -15,6 +15,7 @@
 //! The distances are exact for any symbols, so the result equals the window-by-window path.
 
 use super::audio_index::{AudioIndex, MAX_SLIDING_WINDOW, SLIDING_LANES};
+use super::cpu::{Avx2, Avx512Bw};
 use crate::matching::levenshtein::NO_POSITION;
 use crate::{Error, Result};
 
@@ -114,14 +115,14 @@ fn distances_avx512(eq: &mut [u16], m: usize, w: usize, shift: usize, phase_len:
 fn distances_dispatch(eq: &mut [u16], m: usize, w: usize, shift: usize, phase_len: usize) {
     #[cfg(target_arch = "x86_64")]
     {
-        use std::arch::is_x86_feature_detected as has;
-        if has!("avx512f") && has!("avx512bw") {
-            // SAFETY: the CPU supports AVX-512 F and BW, checked on the line above.
+        if Avx512Bw::detect().is_some() {
+            // SAFETY: an `Avx512Bw` token exists only where run-time detection found AVX-512 F
+            // and BW on this CPU (see `cpu.rs`).
             unsafe { distances_avx512(eq, m, w, shift, phase_len) };
             return;
         }
-        if has!("avx2") {
-            // SAFETY: the CPU supports AVX2, checked on the line above.
+        if Avx2::detect().is_some() {
+            // SAFETY: an `Avx2` token exists only where run-time detection found AVX2.
             unsafe { distances_avx2(eq, m, w, shift, phase_len) };
             return;
         }
@@ -215,8 +216,8 @@ mod tests {
             run(&|eq| distances(eq, m, w, shift, phase_len));
             run(&|eq| distances_dispatch(eq, m, w, shift, phase_len));
             #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2, checked on the line above.
+            if super::Avx2::detect().is_some() {
+                // SAFETY: an `Avx2` token exists only where run-time detection found AVX2.
                 run(&|eq| unsafe { super::distances_avx2(eq, m, w, shift, phase_len) });
             }
             for k in 0..phase_len - reach {

@@ -1,4 +1,4 @@
-//! Step 3: per code, the smallest cosine distance between the test context and the sentences of
+//! The text pass: per code, the smallest cosine distance between the test context and the sentences of
 //! the eligible positions holding it, and that position (ties: the first position).
 //!
 //! # The f32 path
@@ -36,6 +36,7 @@
 //! attached, so none of this rests on the file.
 
 use super::audio::{dot, dot_dispatch, norm};
+use super::cpu::{Avx2, Avx512F};
 use super::data::{MatchData, NO_SENTENCE};
 use super::dot_i8::{dot4_i8_dispatch, dot_i8, DotLevel};
 use super::text_index::code_minima;
@@ -72,17 +73,17 @@ pub(crate) fn text_min(
         return Err(Error::invalid("text context of zero or non-finite length"));
     }
     if let Some(compact) = data.compact_text() {
-        if let Some(any) = compact_min(
-            data,
-            compact,
-            query,
-            query_norm,
-            &eligible,
-            sentence_dist,
-            scored,
-            dist,
-            pos,
-        ) {
+        let out = TextOut {
+            sentence_dist: &mut *sentence_dist,
+            scored: &mut *scored,
+            dist: &mut *dist,
+            pos: &mut *pos,
+        };
+        let query = TextQuery {
+            embedding: query,
+            norm: query_norm,
+        };
+        if let Some(any) = compact_min(data, compact, query, &eligible, out) {
             return Ok(any);
         }
     }
@@ -170,8 +171,9 @@ fn lower_bounds_avx512(out: &mut [f32], scales: &[f32], terms: &[[f32; 2]], scal
 /// [`lower_bounds`] on AVX-512 where the CPU has it: the same f64 operations, wider.
 fn lower_bounds_dispatch(out: &mut [f32], scales: &[f32], terms: &[[f32; 2]], scale: f64, t: f64) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx512f") {
-        // SAFETY: the CPU supports AVX-512 F, checked on the line above.
+    if Avx512F::detect().is_some() {
+        // SAFETY: an `Avx512F` token exists only where run-time detection found AVX-512 F on
+        // this CPU (see `cpu.rs`).
         unsafe { lower_bounds_avx512(out, scales, terms, scale, t) };
         return;
     }
@@ -185,26 +187,81 @@ fn below(x: f64) -> f32 {
     (x - x.abs() * (1.0 / 8_388_608.0) - 7.174648137343064e-43) as f32
 }
 
+/// The test context of a text pass, with its f32 norm.
+#[derive(Clone, Copy)]
+struct TextQuery<'a> {
+    embedding: &'a [f32],
+    norm: f32,
+}
+
+/// What a text pass fills: per deduplicated sentence its distance (or bound) and whether it was
+/// scored exactly, per code the smallest distance and the position reaching it.
+struct TextOut<'a> {
+    sentence_dist: &'a mut [f32],
+    scored: &'a mut [u64],
+    dist: &'a mut [f32],
+    pos: &'a mut [u32],
+}
+
 /// The compact path; `None` when the query is outside the range the argument covers (the caller
 /// then runs the f32 path). `sentence_dist` receives each sentence's lower bound `L_s` (rounded
 /// down; −∞ for f32-only sentences).
-#[allow(clippy::too_many_arguments)]
 fn compact_min(
     data: &MatchData,
     compact: &CompactTextParts,
-    query: &[f32],
-    query_norm: f32,
+    query: TextQuery,
     eligible: &impl Fn(usize) -> bool,
-    sentence_dist: &mut [f32],
-    scored: &mut [u64],
-    dist: &mut [f32],
-    pos: &mut [u32],
+    out: TextOut,
 ) -> Option<bool> {
     let p = data.parts();
     let d = p.text_dim;
     if d > MAX_COMPACT_DIM.min(MAX_F32_DOT_DIM) {
         return None;
     }
+    // The query's codes, on the stack.
+    let mut buf = [0i8; MAX_COMPACT_DIM];
+    let quantised = quantise(query.embedding, &mut buf[..d])?;
+    integer_dots(&buf[..d], compact.codes, out.sentence_dist);
+    let QuantisedQuery { scale, t } = quantised;
+    if let Some(index) = data.text_index() {
+        lower_bounds_dispatch(
+            out.sentence_dist,
+            compact.scales,
+            index.error_terms(),
+            scale,
+            t,
+        );
+        // The f32 path's expression (`dot` in another register width gives the same bits).
+        let avx2 = Avx2::detect();
+        let exact = |s: usize| {
+            let row = &p.sentence_embeddings[s * d..(s + 1) * d];
+            1.0 - dot_dispatch(avx2, query.embedding, row) / query.norm
+        };
+        return Some(code_minima(
+            index,
+            exact,
+            eligible,
+            out.sentence_dist,
+            out.scored,
+            out.dist,
+            out.pos,
+        ));
+    }
+    let e_max = sentence_lower_bounds(compact, quantised, d, out.sentence_dist);
+    code_upper_bounds(data, eligible, out.sentence_dist, e_max, out.dist);
+    Some(rescore(data, query, eligible, out))
+}
+
+/// The query's share of the bounds: σ_q / ‖q‖, and t = ‖ρ‖ / ‖q‖ rounded up.
+#[derive(Clone, Copy)]
+struct QuantisedQuery {
+    scale: f64,
+    t: f64,
+}
+
+/// Quantises `query` into `codes` (`q = σ_q c_q + ρ`, σ_q = max |q| / 127); `None` when ‖q‖ is
+/// outside the range the bounds cover.
+fn quantise(query: &[f32], codes: &mut [i8]) -> Option<QuantisedQuery> {
     let qn = query
         .iter()
         .map(|&x| f64::from(x) * f64::from(x))
@@ -213,28 +270,30 @@ fn compact_min(
     if !((1.0 / MAX_NORM..=MAX_NORM).contains(&qn)) {
         return None;
     }
-    // The query's codes, on the stack.
-    let mut buf = [0i8; MAX_COMPACT_DIM];
-    let qc = &mut buf[..d];
     let max = query.iter().fold(0f64, |m, &x| m.max(f64::from(x).abs()));
     let sigma = max / 127.0;
     let mut rr = 0f64;
-    for (c, &x) in qc.iter_mut().zip(query) {
+    for (c, &x) in codes.iter_mut().zip(query) {
         let x = f64::from(x);
         *c = (x / sigma).round().clamp(-127.0, 127.0) as i8;
         let r = x - sigma * f64::from(*c);
         rr += r * r;
     }
-    let qc = &*qc;
-    // ‖ρ‖ / ‖q‖, rounded up.
-    let t = rr.sqrt() * (1.0 + 1e-9) / (qn * (1.0 - 1e-9));
-    let scale = sigma / qn;
+    Some(QuantisedQuery {
+        // ‖ρ‖ / ‖q‖, rounded up.
+        t: rr.sqrt() * (1.0 + 1e-9) / (qn * (1.0 - 1e-9)),
+        scale: sigma / qn,
+    })
+}
 
-    // First pass: the integer dots I_s, four sentences at a time, kept in `sentence_dist` as f32
-    // (exact: |I_s| ≤ d · 127 · 128 < 2²⁴ for d ≤ MAX_F32_DOT_DIM).
+/// The first pass: the integer dots I_s of the query's codes `qc` with every sentence's, four
+/// sentences at a time, into `out` as f32 (exact: |I_s| ≤ d · 127 · 128 < 2²⁴ for d ≤
+/// MAX_F32_DOT_DIM).
+fn integer_dots(qc: &[i8], codes: &[i8], out: &mut [f32]) {
+    let d = qc.len();
     let level = DotLevel::detect();
-    let mut rows = compact.codes.chunks_exact(4 * d);
-    let mut outs = sentence_dist.chunks_exact_mut(4);
+    let mut rows = codes.chunks_exact(4 * d);
+    let mut outs = out.chunks_exact_mut(4);
     for (block, o) in (&mut rows).zip(&mut outs) {
         let (s0, rest) = block.split_at(d);
         let (s1, rest) = rest.split_at(d);
@@ -247,45 +306,42 @@ fn compact_min(
     for (s, o) in rows.remainder().chunks_exact(d).zip(outs.into_remainder()) {
         *o = dot_i8(qc, s) as f32;
     }
-    // Then L_s = a_s − e_s, rounded down, without branches (so that the compiler vectorises the
-    // loop), from the sentences' error terms: precomputed in the text index, or computed here.
-    let bound = |i: f32, sigma_s: f32, terms: [f32; 2]| lower_bound(scale, t, i, sigma_s, terms);
-    if let Some(index) = data.text_index() {
-        lower_bounds_dispatch(sentence_dist, compact.scales, index.error_terms(), scale, t);
-        // The f32 path's expression (`dot` in another register width gives the same bits).
-        #[cfg(target_arch = "x86_64")]
-        let avx2 = std::arch::is_x86_feature_detected!("avx2");
-        #[cfg(not(target_arch = "x86_64"))]
-        let avx2 = false;
-        let exact = |s: usize| {
-            let row = &p.sentence_embeddings[s * d..(s + 1) * d];
-            1.0 - dot_dispatch(avx2, query, row) / query_norm
-        };
-        return Some(code_minima(
-            index,
-            exact,
-            eligible,
-            sentence_dist,
-            scored,
-            dist,
-            pos,
-        ));
-    }
+}
+
+/// Replaces each integer dot in `sentence_dist` by L_s = a_s − e_s, rounded down, without
+/// branches (so that the compiler vectorises the loop), from error terms computed here; returns
+/// the largest e_s.
+fn sentence_lower_bounds(
+    compact: &CompactTextParts,
+    query: QuantisedQuery,
+    d: usize,
+    sentence_dist: &mut [f32],
+) -> f64 {
     let mut e_max = 0f64;
     let sentences = sentence_dist
         .iter_mut()
         .zip(compact.scales)
         .zip(compact.residual_norms.iter().zip(compact.norms));
     for ((o, &sigma_s), (&r, &n)) in sentences {
-        let (l, e) = bound(*o, sigma_s, error_terms(sigma_s, r, n, d));
+        let terms = error_terms(sigma_s, r, n, d);
+        let (l, e) = lower_bound(query.scale, query.t, *o, sigma_s, terms);
         *o = l;
         e_max = e_max.max(e);
     }
+    e_max
+}
 
-    // Per code the smallest finite L_s; then U*_c = that + 2 e_max (≥ U_s of that sentence,
-    // hence ≥ f*_c), rounded up.
+/// Per code the smallest finite L_s over its eligible positions, then U*_c = that + 2 e_max
+/// (≥ U_s of that sentence, hence ≥ f*_c), rounded up, into `dist` (∞ for codes without one).
+fn code_upper_bounds(
+    data: &MatchData,
+    eligible: &impl Fn(usize) -> bool,
+    sentence_dist: &[f32],
+    e_max: f64,
+    dist: &mut [f32],
+) {
+    let p = data.parts();
     dist.fill(f32::INFINITY);
-    pos.fill(NO_POSITION);
     for (position, (&code, &sentence)) in p.codes.iter().zip(p.sentences).enumerate() {
         if sentence == NO_SENTENCE || p.has_step[position] == 0 || !eligible(position) {
             continue;
@@ -302,9 +358,26 @@ fn compact_min(
             *x = round_up(l + 2.0 * e_max + 4.0 * U * (1.0 + l.abs()));
         }
     }
+}
 
-    // Exact re-scoring of the positions that may still reach the minimum. `dist[c]` holds U*_c
-    // until the code has an exact distance (`pos[c]` set), then the smallest exact distance.
+/// Exact re-scoring of the positions that may still reach the minimum. `dist[c]` holds U*_c
+/// until the code has an exact distance (`pos[c]` set), then the smallest exact distance.
+/// Returns whether any code has one.
+fn rescore(
+    data: &MatchData,
+    query: TextQuery,
+    eligible: &impl Fn(usize) -> bool,
+    out: TextOut,
+) -> bool {
+    let p = data.parts();
+    let d = p.text_dim;
+    let TextOut {
+        sentence_dist,
+        dist,
+        pos,
+        ..
+    } = out;
+    pos.fill(NO_POSITION);
     let mut any = false;
     let mut last = (usize::MAX, 0f32);
     for (position, (&code, &sentence)) in p.codes.iter().zip(p.sentences).enumerate() {
@@ -321,7 +394,8 @@ fn compact_min(
         let x = if s == last.0 {
             last.1
         } else {
-            let x = 1.0 - dot(query, &p.sentence_embeddings[s * d..(s + 1) * d]) / query_norm;
+            let row = &p.sentence_embeddings[s * d..(s + 1) * d];
+            let x = 1.0 - dot(query.embedding, row) / query.norm;
             last = (s, x);
             x
         };
@@ -341,5 +415,5 @@ fn compact_min(
             *x = f32::INFINITY;
         }
     }
-    Some(any)
+    any
 }
