@@ -12,6 +12,9 @@
 //! Offline generation and a stream use the same parts in the same order, so for the same audio,
 //! words and seed they give the same codes and frames.
 
+// No function here over 100 lines of code or 7 arguments (the thresholds are in clippy.toml).
+#![warn(clippy::too_many_lines)]
+
 pub mod frames;
 pub mod generator;
 pub mod motion;

@@ -75,24 +75,8 @@ where
 {
     let mut phase = state.watch_phase();
     let first = next_message(state, &mut inbound, out, &mut phase, None).await?;
-    let request = match first {
-        Some(Inbound::Config(c)) => c,
-        Some(Inbound::Audio(_)) => {
-            return Err(Error::invalid(
-                "audio before the config: the first message must be a config",
-            ))
-        }
-        Some(Inbound::Word(_)) => {
-            return Err(Error::invalid(
-                "a word before the config: the first message must be a config",
-            ))
-        }
-        Some(Inbound::End) => {
-            return Err(Error::invalid(
-                "the end before the config: the first message must be a config",
-            ))
-        }
-        None => return Ok(()),
+    let Some(request) = config_of(first)? else {
+        return Ok(());
     };
     let served = state.database(&request.database)?;
     let settings = request.settings(
@@ -174,6 +158,24 @@ where
             send(state, out, Outbound::End(Box::new(end))).await?;
             return Ok(());
         }
+    }
+}
+
+/// The stream's config from its first message (`None` when the client left before sending
+/// one); anything else first is an error.
+fn config_of(first: Option<Inbound>) -> Result<Option<Box<StreamRequest>>> {
+    match first {
+        Some(Inbound::Config(c)) => Ok(Some(c)),
+        Some(Inbound::Audio(_)) => Err(Error::invalid(
+            "audio before the config: the first message must be a config",
+        )),
+        Some(Inbound::Word(_)) => Err(Error::invalid(
+            "a word before the config: the first message must be a config",
+        )),
+        Some(Inbound::End) => Err(Error::invalid(
+            "the end before the config: the first message must be a config",
+        )),
+        None => Ok(None),
     }
 }
 

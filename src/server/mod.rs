@@ -11,6 +11,9 @@
 //! - [`ws`]: the WebSocket stream and the HTTP API's JSON messages.
 //! - [`page`]: the browser page at `/`, compiled in.
 
+// No function here over 100 lines of code or 7 arguments (the thresholds are in clippy.toml).
+#![warn(clippy::too_many_lines)]
+
 pub mod config;
 pub mod convert;
 pub mod driver;

@@ -1,5 +1,5 @@
 //! The generated gRPC types and service of `proto/qpgesture/v1/gesture.proto`.
-#![allow(clippy::all, missing_docs)]
+#![allow(clippy::all, clippy::too_many_lines, missing_docs)]
 
 tonic::include_proto!("qpgesture.v1");
 

@@ -6,6 +6,9 @@
 //! - [`served`]: a database loaded for serving.
 //! - [`session`]: one stream.
 
+// No function here over 100 lines of code or 7 arguments (the thresholds are in clippy.toml).
+#![warn(clippy::too_many_lines)]
+
 pub mod format;
 pub mod header;
 pub mod pcm;

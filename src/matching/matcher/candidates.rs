@@ -1,9 +1,16 @@
-//! Step 4: the candidates of one source, ordered by weighted rank sum.
+//! The pick: the candidates of one source, ordered by weighted rank sum.
 
 use super::controls::Controls;
 use super::step::Matcher;
 use super::{Candidate, Modality, RankDistance};
 use crate::matching::levenshtein::NO_POSITION;
+
+/// Which speech passes ran in a step, hence which ranks and distances a candidate reports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) struct Passes {
+    pub(super) audio: bool,
+    pub(super) text: bool,
+}
 
 /// Which per-code arrays a candidate list is built from.
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -22,17 +29,16 @@ impl Matcher {
         k: usize,
         modalities: [Modality; 2],
         controls: &Controls,
-        audio: bool,
-        text: bool,
+        passes: Passes,
     ) -> (Option<Candidate>, Option<Candidate>) {
         let n = self.order_codes(source, controls);
         if n == 0 {
             return (None, None);
         }
         let k = k.min(n.saturating_sub(2));
-        let first = self.candidate(source, k, modalities[0], controls, audio, text);
-        let second = (k + 1 < n)
-            .then(|| self.candidate(source, k + 1, modalities[1], controls, audio, text));
+        let first = self.candidate(source, k, modalities[0], controls, passes);
+        let second =
+            (k + 1 < n).then(|| self.candidate(source, k + 1, modalities[1], controls, passes));
         (Some(first), second)
     }
 
@@ -43,11 +49,10 @@ impl Matcher {
         k: usize,
         modality: Modality,
         controls: &Controls,
-        audio: bool,
-        text: bool,
+        passes: Passes,
     ) -> Option<Candidate> {
         let n = self.order_codes(source, controls);
-        (n > 0).then(|| self.candidate(source, k.min(n - 1), modality, controls, audio, text))
+        (n > 0).then(|| self.candidate(source, k.min(n - 1), modality, controls, passes))
     }
 
     /// Fills `order` with the allowed codes that have a position for `source`, by weighted rank
@@ -86,8 +91,7 @@ impl Matcher {
         index: usize,
         modality: Modality,
         controls: &Controls,
-        audio: bool,
-        text: bool,
+        passes: Passes,
     ) -> Candidate {
         let code = self.order[index] as usize;
         let position = match source {
@@ -102,11 +106,11 @@ impl Matcher {
             pose_rank: self.pose_rank[code],
             frequency_rank: self.freq_rank[code],
             frequency_term: f64::from(self.freq_rank[code]) * f64::from(controls.frequency_weight),
-            audio: audio.then(|| RankDistance {
+            audio: passes.audio.then(|| RankDistance {
                 rank: self.audio_rank[code],
                 distance: self.audio_dist[code],
             }),
-            text: text.then(|| RankDistance {
+            text: passes.text.then(|| RankDistance {
                 rank: self.text_rank[code],
                 distance: self.text_dist[code],
             }),

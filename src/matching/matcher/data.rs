@@ -92,6 +92,46 @@ fn check_len(what: &str, got: usize, rows: usize, width: usize) -> Result<()> {
     }
 }
 
+/// Per position: its code, sentence and frames in range, and a full step only inside one clip.
+fn check_positions(p: &MatchParts, sentence_count: usize, frame_count: usize) -> Result<()> {
+    let (c, n) = (p.codebook_size, p.codes.len());
+    for pos in 0..n {
+        if p.codes[pos] as usize >= c {
+            return Err(bad(format!("position {pos}: code {} of {c}", p.codes[pos])));
+        }
+        let s = p.sentences[pos];
+        if s != NO_SENTENCE && s as usize >= sentence_count {
+            return Err(bad(format!(
+                "position {pos}: sentence {s} of {sentence_count}"
+            )));
+        }
+        let first = p.first_frames[pos] as usize;
+        let frames = if p.has_step[pos] != 0 {
+            STEP_FRAMES
+        } else {
+            CODE_FRAMES
+        };
+        if first + frames > frame_count {
+            return Err(bad(format!(
+                "position {pos}: frames {first}..{} of {frame_count}",
+                first + frames
+            )));
+        }
+        if p.has_step[pos] != 0 {
+            let same_clip = pos + STEP_CODES <= n
+                && p.clips[pos..pos + STEP_CODES]
+                    .iter()
+                    .all(|&k| k == p.clips[pos]);
+            if !same_clip {
+                return Err(bad(format!(
+                    "position {pos} is marked with a full step but its clip ends before"
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
 fn bad(message: String) -> Error {
     Error::mismatch("match data", message)
 }
@@ -159,40 +199,7 @@ impl<'a> MatchData<'a> {
         check_len("frequency", p.frequency.len(), c, 1)?;
         check_len("joint_heights", p.joint_heights.len(), c, p.joints)?;
 
-        for pos in 0..n {
-            if p.codes[pos] as usize >= c {
-                return Err(bad(format!("position {pos}: code {} of {c}", p.codes[pos])));
-            }
-            let s = p.sentences[pos];
-            if s != NO_SENTENCE && s as usize >= sentence_count {
-                return Err(bad(format!(
-                    "position {pos}: sentence {s} of {sentence_count}"
-                )));
-            }
-            let first = p.first_frames[pos] as usize;
-            let frames = if p.has_step[pos] != 0 {
-                STEP_FRAMES
-            } else {
-                CODE_FRAMES
-            };
-            if first + frames > frame_count {
-                return Err(bad(format!(
-                    "position {pos}: frames {first}..{} of {frame_count}",
-                    first + frames
-                )));
-            }
-            if p.has_step[pos] != 0 {
-                let same_clip = pos + STEP_CODES <= n
-                    && p.clips[pos..pos + STEP_CODES]
-                        .iter()
-                        .all(|&k| k == p.clips[pos]);
-                if !same_clip {
-                    return Err(bad(format!(
-                        "position {pos} is marked with a full step but its clip ends before"
-                    )));
-                }
-            }
-        }
+        check_positions(&p, sentence_count, frame_count)?;
         check_pose_order(p.pose_order, c)?;
         Ok(MatchData {
             p,

@@ -1,15 +1,16 @@
-//! The step itself (pose ranks, audio pass, text pass, rank sums, phase guidance, the pick) over reusable scratch.
+//! The matching step over reusable scratch: pose ranks, the audio pass, the text pass, the pick
+//! by weighted rank sum, phase guidance.
 
 use super::audio::{cosine_min, levenshtein_min};
-use super::candidates::Source;
-use super::controls::{AudioMetric, Controls, TieOrder};
+use super::candidates::{Passes, Source};
+use super::controls::{Ablation, AudioMetric, Controls, TieOrder};
 use super::data::MatchData;
 use super::phase::{phase_distance, velocity_distance};
 use super::pose::{frequency_order, ranks_from_order};
 use super::rank::{ranks_f32, ranks_u32, TieBreak};
 use super::sliding::{sliding_min, SlidingScratch};
 use super::state::{
-    rng_for, rng_for_many, RNG_MISMATCHED, RNG_TIES_AUDIO, RNG_TIES_SUM, RNG_TIES_TEXT,
+    rng_for, rng_for_many, State, RNG_MISMATCHED, RNG_TIES_AUDIO, RNG_TIES_SUM, RNG_TIES_TEXT,
 };
 use super::text::text_min;
 use super::{Candidate, Modality, StepChoice, StepInput, STEP_CODES};
@@ -158,6 +159,12 @@ impl Matcher {
     }
 
     /// One step: the codes to emit after `input.state` for `input`'s speech.
+    ///
+    /// The story of a step: [`rank_pose`](Self::rank_pose) ranks the allowed codes by how well
+    /// they follow the previous one and by how rare they are; [`audio_pass`](Self::audio_pass)
+    /// and [`text_pass`](Self::text_pass) rank them by their best audio and text distances;
+    /// [`pick`](Self::pick) takes the candidates with the best weighted rank sums; and
+    /// [`guide_by_phase`] keeps the one that joins the motion so far more smoothly.
     pub fn step(
         &mut self,
         data: &MatchData,
@@ -173,146 +180,192 @@ impl Matcher {
                 data.codebook_size()
             )));
         }
-        let restricted = controls.fill_mask(data, &mut self.allowed)?;
-        let allowed = &self.allowed;
-        if restricted {
-            // The allowed codes in a row from p on; a step's positions are consecutive.
-            let mut run = 0usize;
-            for (p, ok) in self.segment_ok.iter_mut().enumerate().rev() {
-                run = if allowed[data.code(p) as usize] {
-                    run + 1
-                } else {
-                    0
-                };
-                *ok = data.has_step(p) && run >= STEP_CODES;
-            }
-        }
-        let segment_ok = &self.segment_ok;
-        // A segment may start at p when a full step follows and all its codes are allowed.
-        let eligible = |p: usize| {
-            if restricted {
-                segment_ok[p]
-            } else {
-                data.has_step(p)
-            }
-        };
-
-        // Step 1.
-        ranks_from_order(data.pose_order(prev), allowed, &mut self.pose_rank);
-        ranks_from_order(&self.freq_order, allowed, &mut self.freq_rank);
-
+        let eligibility = self.restrict_segments(data, controls)?;
+        self.rank_pose(data, prev);
         let ablation = controls.ablation;
         if ablation.mismatched {
-            let count = (0..data.positions()).filter(|&p| eligible(p)).count();
-            if count == 0 {
-                return Err(no_segment());
-            }
-            let pick = rng_for(controls.seed, state.step, RNG_MISMATCHED).random_range(0..count);
-            let position = (0..data.positions())
-                .filter(|&p| eligible(p))
-                .nth(pick)
-                .ok_or_else(no_segment)?;
-            let code = data.code(position) as usize;
-            let first = Candidate {
-                modality: Modality::Random,
-                code: code as u32,
-                position: position as u32,
-                order: 0,
-                pose_rank: self.pose_rank[code],
-                frequency_rank: self.freq_rank[code],
-                frequency_term: f64::from(self.freq_rank[code])
-                    * f64::from(controls.frequency_weight),
-                audio: None,
-                text: None,
-                score: 0.0,
-                phase_distance: None,
-                velocity_distance: None,
-            };
-            return Ok(StepChoice {
-                codes: data.segment(position),
-                position: position as u32,
-                winner: Modality::Random,
-                first,
-                second: None,
-            });
+            return self.random_segment(data, eligibility, controls, state.step);
         }
-
-        // Step 2.
         if ablation.audio {
-            match ablation.audio_metric {
-                AudioMetric::Levenshtein => {
-                    if input.audio_window.len() != data.window() {
-                        return Err(Error::invalid(format!(
-                            "audio window of {} symbols, the database's windows have {}",
-                            input.audio_window.len(),
-                            data.window()
-                        )));
-                    }
-                    if let Some(index) = data.audio_index() {
-                        sliding_min(
-                            index,
-                            input.audio_window,
-                            restricted.then_some(segment_ok.as_slice()),
-                            &mut self.sliding,
-                            &mut self.audio_dist_u32,
-                            &mut self.audio_pos,
-                        )?;
-                    } else {
-                        self.masks.set_query(input.audio_window)?;
-                        levenshtein_min(
-                            data,
-                            &self.masks,
-                            eligible,
-                            &mut self.audio_dist_u32,
-                            &mut self.audio_pos,
-                        )?;
-                    }
-                    draw_ties(&mut self.audio_ties, controls, state.step, RNG_TIES_AUDIO);
-                    ranks_u32(
-                        &self.audio_dist_u32,
-                        allowed,
-                        &self.audio_ties,
-                        &mut self.buckets,
-                        &mut self.audio_rank,
-                    );
-                    for (out, &d) in self.audio_dist.iter_mut().zip(&self.audio_dist_u32) {
-                        *out = if d == u32::MAX {
-                            f32::INFINITY
-                        } else {
-                            d as f32
-                        };
-                    }
+            self.audio_pass(data, input, controls, eligibility)?;
+        }
+        let passes = Passes {
+            audio: ablation.audio,
+            text: self.text_pass(data, input, controls, eligibility)?,
+        };
+        let (first, second) = self.pick(data, controls, eligibility, passes, state.step)?;
+        guide_by_phase(data, state, ablation, first, second)
+    }
+
+    /// Fills `allowed` from the controls and, where they restrict codes, `segment_ok`: a segment
+    /// may start at p when a full step follows and all its codes are allowed.
+    fn restrict_segments(&mut self, data: &MatchData, controls: &Controls) -> Result<Eligibility> {
+        if !controls.fill_mask(data, &mut self.allowed)? {
+            return Ok(Eligibility::EveryStep);
+        }
+        // The allowed codes in a row from p on; a step's positions are consecutive.
+        let allowed = &self.allowed;
+        let mut run = 0usize;
+        for (p, ok) in self.segment_ok.iter_mut().enumerate().rev() {
+            run = if allowed[data.code(p) as usize] {
+                run + 1
+            } else {
+                0
+            };
+            *ok = data.has_step(p) && run >= STEP_CODES;
+        }
+        Ok(Eligibility::AllowedSegments)
+    }
+
+    /// The pose ranks (how closely each allowed code follows `prev`, from the database's
+    /// code-distance order) and the frequency ranks (rarer codes first).
+    fn rank_pose(&mut self, data: &MatchData, prev: usize) {
+        ranks_from_order(data.pose_order(prev), &self.allowed, &mut self.pose_rank);
+        ranks_from_order(&self.freq_order, &self.allowed, &mut self.freq_rank);
+    }
+
+    /// The mismatched baseline: a random eligible segment, drawn from the seed and the step.
+    fn random_segment(
+        &self,
+        data: &MatchData,
+        eligibility: Eligibility,
+        controls: &Controls,
+        step: u64,
+    ) -> Result<StepChoice> {
+        let eligible = eligible(data, &self.segment_ok, eligibility);
+        let count = (0..data.positions()).filter(|&p| eligible(p)).count();
+        if count == 0 {
+            return Err(no_segment());
+        }
+        let pick = rng_for(controls.seed, step, RNG_MISMATCHED).random_range(0..count);
+        let position = (0..data.positions())
+            .filter(|&p| eligible(p))
+            .nth(pick)
+            .ok_or_else(no_segment)?;
+        let code = data.code(position) as usize;
+        let first = Candidate {
+            modality: Modality::Random,
+            code: code as u32,
+            position: position as u32,
+            order: 0,
+            pose_rank: self.pose_rank[code],
+            frequency_rank: self.freq_rank[code],
+            frequency_term: f64::from(self.freq_rank[code]) * f64::from(controls.frequency_weight),
+            audio: None,
+            text: None,
+            score: 0.0,
+            phase_distance: None,
+            velocity_distance: None,
+        };
+        Ok(StepChoice {
+            codes: data.segment(position),
+            position: position as u32,
+            winner: Modality::Random,
+            first,
+            second: None,
+        })
+    }
+
+    /// Per code, the smallest audio distance to the test window over its eligible positions
+    /// (Levenshtein between token windows, or cosine between features in that ablation), and
+    /// the audio ranks.
+    fn audio_pass(
+        &mut self,
+        data: &MatchData,
+        input: &StepInput,
+        controls: &Controls,
+        eligibility: Eligibility,
+    ) -> Result<()> {
+        let step = input.state.step;
+        let eligible = eligible(data, &self.segment_ok, eligibility);
+        match controls.ablation.audio_metric {
+            AudioMetric::Levenshtein => {
+                if input.audio_window.len() != data.window() {
+                    return Err(Error::invalid(format!(
+                        "audio window of {} symbols, the database's windows have {}",
+                        input.audio_window.len(),
+                        data.window()
+                    )));
                 }
-                AudioMetric::Cosine => {
-                    let query = input.audio_features.ok_or_else(|| {
-                        Error::invalid(
-                            "the cosine audio ablation needs the test window's audio features",
-                        )
-                    })?;
-                    cosine_min(
-                        data,
-                        query,
-                        eligible,
-                        &mut self.audio_dist,
+                if let Some(index) = data.audio_index() {
+                    let restricted = eligibility == Eligibility::AllowedSegments;
+                    sliding_min(
+                        index,
+                        input.audio_window,
+                        restricted.then_some(self.segment_ok.as_slice()),
+                        &mut self.sliding,
+                        &mut self.audio_dist_u32,
                         &mut self.audio_pos,
                     )?;
-                    draw_ties(&mut self.audio_ties, controls, state.step, RNG_TIES_AUDIO);
-                    ranks_f32(
-                        &self.audio_dist,
-                        allowed,
-                        &self.audio_ties,
-                        &mut self.order,
-                        &mut self.audio_rank,
-                    );
+                } else {
+                    self.masks.set_query(input.audio_window)?;
+                    levenshtein_min(
+                        data,
+                        &self.masks,
+                        eligible,
+                        &mut self.audio_dist_u32,
+                        &mut self.audio_pos,
+                    )?;
+                }
+                draw_ties(&mut self.audio_ties, controls, step, RNG_TIES_AUDIO);
+                ranks_u32(
+                    &self.audio_dist_u32,
+                    &self.allowed,
+                    &self.audio_ties,
+                    &mut self.buckets,
+                    &mut self.audio_rank,
+                );
+                for (out, &d) in self.audio_dist.iter_mut().zip(&self.audio_dist_u32) {
+                    *out = if d == u32::MAX {
+                        f32::INFINITY
+                    } else {
+                        d as f32
+                    };
                 }
             }
+            AudioMetric::Cosine => {
+                let query = input.audio_features.ok_or_else(|| {
+                    Error::invalid(
+                        "the cosine audio ablation needs the test window's audio features",
+                    )
+                })?;
+                cosine_min(
+                    data,
+                    query,
+                    eligible,
+                    &mut self.audio_dist,
+                    &mut self.audio_pos,
+                )?;
+                draw_ties(&mut self.audio_ties, controls, step, RNG_TIES_AUDIO);
+                ranks_f32(
+                    &self.audio_dist,
+                    &self.allowed,
+                    &self.audio_ties,
+                    &mut self.order,
+                    &mut self.audio_rank,
+                );
+            }
         }
+        Ok(())
+    }
 
-        // Step 3: text counts only with a context and a database position that has words.
-        let text_on = match (ablation.text, input.text) {
+    /// Per code, the smallest cosine distance between the text context and the sentences of its
+    /// eligible positions, and the text ranks. Returns whether text counts this step: only with
+    /// the text pass on, a context, and an eligible position that has words.
+    fn text_pass(
+        &mut self,
+        data: &MatchData,
+        input: &StepInput,
+        controls: &Controls,
+        eligibility: Eligibility,
+    ) -> Result<bool> {
+        let Some(query) = input.text.filter(|_| controls.ablation.text) else {
+            return Ok(false);
+        };
+        let text_on = match eligibility {
             // `text_min` counts only positions where a full step starts: without restricting
             // controls all of them are eligible, and the check per position can go.
-            (true, Some(query)) if !restricted => text_min(
+            Eligibility::EveryStep => text_min(
                 data,
                 query,
                 |_| true,
@@ -321,35 +374,48 @@ impl Matcher {
                 &mut self.text_dist,
                 &mut self.text_pos,
             )?,
-            (true, Some(query)) => text_min(
+            Eligibility::AllowedSegments => text_min(
                 data,
                 query,
-                eligible,
+                eligible(data, &self.segment_ok, eligibility),
                 &mut self.sentence_dist,
                 &mut self.sentence_scored,
                 &mut self.text_dist,
                 &mut self.text_pos,
             )?,
-            _ => false,
         };
         if text_on {
-            draw_ties(&mut self.text_ties, controls, state.step, RNG_TIES_TEXT);
+            let step = input.state.step;
+            draw_ties(&mut self.text_ties, controls, step, RNG_TIES_TEXT);
             ranks_f32(
                 &self.text_dist,
-                allowed,
+                &self.allowed,
                 &self.text_ties,
                 &mut self.order,
                 &mut self.text_rank,
             );
         }
+        Ok(text_on)
+    }
 
-        // Step 4.
-        draw_ties(&mut self.sum_ties, controls, state.step, RNG_TIES_SUM);
+    /// The candidates phase guidance chooses between, by weighted rank sum (pose, frequency and
+    /// the passes that ran): the k-th audio and the k-th text candidate with both passes, else
+    /// the k-th and (k+1)-th of the one pass (or of pose and frequency alone, each code at its
+    /// first eligible position).
+    fn pick(
+        &mut self,
+        data: &MatchData,
+        controls: &Controls,
+        eligibility: Eligibility,
+        passes: Passes,
+        step: u64,
+    ) -> Result<(Candidate, Option<Candidate>)> {
+        draw_ties(&mut self.sum_ties, controls, step, RNG_TIES_SUM);
         let k = controls.candidate_rank;
-        let (first, second) = match (ablation.audio, text_on) {
+        let (first, second) = match (passes.audio, passes.text) {
             (true, true) => {
-                let a = self.nth(Source::Audio, k, Modality::Audio, controls, true, true);
-                let t = self.nth(Source::Text, k, Modality::Text, controls, true, true);
+                let a = self.nth(Source::Audio, k, Modality::Audio, controls, passes);
+                let t = self.nth(Source::Text, k, Modality::Text, controls, passes);
                 (a, t)
             }
             (true, false) => self.two(
@@ -357,18 +423,17 @@ impl Matcher {
                 k,
                 [Modality::Audio, Modality::AudioSecond],
                 controls,
-                true,
-                false,
+                passes,
             ),
             (false, true) => self.two(
                 Source::Text,
                 k,
                 [Modality::Text, Modality::TextSecond],
                 controls,
-                false,
-                true,
+                passes,
             ),
             (false, false) => {
+                let eligible = eligible(data, &self.segment_ok, eligibility);
                 self.audio_pos.fill(NO_POSITION);
                 for p in (0..data.positions()).filter(|&p| eligible(p)) {
                     let slot = &mut self.audio_pos[data.code(p) as usize];
@@ -381,54 +446,81 @@ impl Matcher {
                     k,
                     [Modality::Pose, Modality::PoseSecond],
                     controls,
-                    false,
-                    false,
+                    passes,
                 )
             }
         };
-        let (mut first, mut second) = match (first, second) {
-            (Some(a), b) => (a, b),
-            (None, Some(b)) => (b, None),
-            (None, None) => return Err(no_segment()),
-        };
-
-        // Step 5.
-        let guide = |c: &mut Candidate| -> Result<f32> {
-            let start = data.first_frame(c.position as usize);
-            if ablation.phase {
-                let d = phase_distance(&state.phase_tail, |i| data.phase_frame(start + i));
-                c.phase_distance = Some(d);
-                Ok(d)
-            } else {
-                let v = data.velocity_first(c.position as usize).ok_or_else(|| {
-                    Error::mismatch(
-                        "match data",
-                        "the no-phase ablation needs per-position velocities, which this database lacks",
-                    )
-                })?;
-                let d = velocity_distance(&state.velocity_tail[..v.len()], v);
-                c.velocity_distance = Some(d);
-                Ok(d)
-            }
-        };
-        let d_first = guide(&mut first)?;
-        let mut winner = first;
-        if let Some(second) = second.as_mut() {
-            // Ties keep the first candidate.
-            if guide(second)? < d_first {
-                winner = *second;
-            }
+        match (first, second) {
+            (Some(a), b) => Ok((a, b)),
+            (None, Some(b)) => Ok((b, None)),
+            (None, None) => Err(no_segment()),
         }
-
-        // Step 6.
-        Ok(StepChoice {
-            codes: data.segment(winner.position as usize),
-            position: winner.position,
-            winner: winner.modality,
-            first,
-            second,
-        })
     }
+}
+
+/// Which database positions a step may start its segment at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Eligibility {
+    /// Every position a full step starts at: the controls restrict no code.
+    EveryStep,
+    /// Those whose full step's codes the controls all allow (`Matcher::segment_ok`).
+    AllowedSegments,
+}
+
+/// Whether a segment may start at a position, under `eligibility`.
+fn eligible<'a>(
+    data: &'a MatchData<'a>,
+    segment_ok: &'a [bool],
+    eligibility: Eligibility,
+) -> impl Fn(usize) -> bool + Copy + 'a {
+    move |p| match eligibility {
+        Eligibility::EveryStep => data.has_step(p),
+        Eligibility::AllowedSegments => segment_ok[p],
+    }
+}
+
+/// Phase guidance: of the picked candidates, the one whose segment starts closer to the phase
+/// of the motion so far (cosine distance at the join; without phase, in that ablation, the
+/// velocity distance). Ties keep the first candidate.
+fn guide_by_phase(
+    data: &MatchData,
+    state: &State,
+    ablation: Ablation,
+    mut first: Candidate,
+    mut second: Option<Candidate>,
+) -> Result<StepChoice> {
+    let guide = |c: &mut Candidate| -> Result<f32> {
+        let start = data.first_frame(c.position as usize);
+        if ablation.phase {
+            let d = phase_distance(&state.phase_tail, |i| data.phase_frame(start + i));
+            c.phase_distance = Some(d);
+            Ok(d)
+        } else {
+            let v = data.velocity_first(c.position as usize).ok_or_else(|| {
+                Error::mismatch(
+                    "match data",
+                    "the no-phase ablation needs per-position velocities, which this database lacks",
+                )
+            })?;
+            let d = velocity_distance(&state.velocity_tail[..v.len()], v);
+            c.velocity_distance = Some(d);
+            Ok(d)
+        }
+    };
+    let d_first = guide(&mut first)?;
+    let mut winner = first;
+    if let Some(second) = second.as_mut() {
+        if guide(second)? < d_first {
+            winner = *second;
+        }
+    }
+    Ok(StepChoice {
+        codes: data.segment(winner.position as usize),
+        position: winner.position,
+        winner: winner.modality,
+        first,
+        second,
+    })
 }
 
 /// Sets `ties` to the order [`Controls::tie_order`] asks for at step `step`: the same seed, step
