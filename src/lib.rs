@@ -15,6 +15,7 @@ pub mod matching;
 pub mod models;
 pub mod motion;
 pub mod retarget;
+pub mod sampling;
 pub mod server;
 pub mod stream;
 

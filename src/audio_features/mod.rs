@@ -30,7 +30,7 @@
 //! [`AudioFeatureSpec::vector_in`] with the index of the first frame kept.
 //!
 //! `centre` is the step's code centre in seconds from the stream's start, `(f + 4) / 60` for its
-//! first frame `f`, as the build's `sampling::code_centre`.
+//! first frame `f`, as [`sampling::code_centre`](crate::sampling::code_centre).
 
 mod analyser;
 mod config;

@@ -1,8 +1,7 @@
 //! The per-position audio feature vector: one definition for the database build and the engine.
 
 use super::config::MelConfig;
-use crate::database::build::sampling::offset_time;
-use crate::database::Settings;
+use crate::sampling::offset_time;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -39,7 +38,7 @@ impl Default for AudioFeatureSettings {
 /// What the engine needs to turn test audio into the database's feature vectors.
 ///
 /// `vector(frames, centre)`: for each time of the position's audio window (the token window's
-/// times, [`Settings::audio_window_offsets`] codes from `centre`), the mean of the log-mel frames within
+/// times, the window's offsets in codes from `centre`), the mean of the log-mel frames within
 /// `span_frames` of the frame centred nearest it (indices clamped to the frames there are),
 /// standardised per band with the corpus statistics, the window's times one after another
 /// (`window × bands` numbers).
@@ -59,15 +58,14 @@ pub struct AudioFeatureSpec {
 }
 
 impl AudioFeatureSpec {
-    /// The spec of a database's settings; refuses a database built without audio features.
-    pub fn from_settings(settings: &Settings) -> Result<AudioFeatureSpec> {
-        let features = settings.audio_features.as_ref().ok_or_else(|| {
-            Error::mismatch(
-                "database",
-                "it has no audio features (build it with `build-db --audio-features`)",
-            )
-        })?;
-        let spec = AudioFeatureSpec::unstandardised(features, settings)?;
+    /// The spec of `features` over an audio window `offsets` codes from a position's centre,
+    /// standardised with the statistics in `features` (refused when they do not fit its bands).
+    /// A database's: `AudioFeatureSpec::from_settings` (in `database`).
+    pub fn standardised(
+        features: &AudioFeatureSettings,
+        offsets: Vec<f64>,
+    ) -> Result<AudioFeatureSpec> {
+        let spec = AudioFeatureSpec::unstandardised(features, offsets)?;
         let bands = spec.bands();
         let stats_ok = features.mean.len() == bands
             && features.std.len() == bands
@@ -93,13 +91,13 @@ impl AudioFeatureSpec {
     /// The spec without statistics, for the build's first pass ([`Self::raw_vector`] only).
     pub(crate) fn unstandardised(
         features: &AudioFeatureSettings,
-        settings: &Settings,
+        offsets: Vec<f64>,
     ) -> Result<AudioFeatureSpec> {
         features.mel.check()?;
         Ok(AudioFeatureSpec {
             mel: features.mel.clone(),
             span: features.span_frames,
-            offsets: settings.audio_window_offsets().collect(),
+            offsets,
             mean: Vec::new(),
             std: Vec::new(),
         })

@@ -1,9 +1,9 @@
 //! The JSON header of a database file: what the sections mean and where they lie.
 
-use super::build::sampling::CODE_SECONDS;
 use super::format::SectionEntry;
-use crate::audio_features::AudioFeatureSettings;
+use crate::audio_features::{AudioFeatureSettings, AudioFeatureSpec};
 use crate::matching::levenshtein::MAX_QUERY_LEN;
+use crate::sampling::CODE_SECONDS;
 use serde::{Deserialize, Serialize};
 
 /// The `format` value of every header.
@@ -97,6 +97,20 @@ impl Settings {
     /// Seconds around a code centre whose words make its text context.
     pub fn text_radius_seconds(&self) -> f64 {
         self.text_radius_codes * CODE_SECONDS
+    }
+}
+
+impl AudioFeatureSpec {
+    /// The spec of a database's settings; refuses a database built without audio features.
+    /// (Here rather than in `audio_features`, which knows nothing of databases.)
+    pub fn from_settings(settings: &Settings) -> crate::Result<AudioFeatureSpec> {
+        let features = settings.audio_features.as_ref().ok_or_else(|| {
+            crate::Error::mismatch(
+                "database",
+                "it has no audio features (build it with `build-db --audio-features`)",
+            )
+        })?;
+        AudioFeatureSpec::standardised(features, settings.audio_window_offsets().collect())
     }
 }
 
@@ -220,4 +234,95 @@ pub struct Header {
     /// Names of the 15 canonical joints, in `joint_heights` order.
     pub joints: Vec<String>,
     pub sections: Vec<SectionEntry>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampling::{code_centre, window_times};
+
+    fn settings(samples: usize, per_code: usize) -> Settings {
+        Settings {
+            audio_window_samples: samples,
+            audio_samples_per_code: per_code,
+            ..Settings::default()
+        }
+    }
+
+    #[test]
+    fn nine_samples_a_code_apart_are_the_code_centres_four_each_side() {
+        let t = window_times(1.0, settings(9, 1).audio_window_offsets());
+        assert_eq!(t.len(), 9);
+        assert!((t[0] - (1.0 - 4.0 * CODE_SECONDS)).abs() < 1e-12);
+        assert!((t[4] - 1.0).abs() < 1e-12);
+        assert!((t[8] - (1.0 + 4.0 * CODE_SECONDS)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_default_window_is_sixteen_half_codes_centred_on_the_code() {
+        let s = Settings::default();
+        let t = window_times(1.0, s.audio_window_offsets());
+        assert_eq!((t.len(), s.window()), (16, 16));
+        assert!((t[0] - (1.0 - 3.75 * CODE_SECONDS)).abs() < 1e-12);
+        assert!((t[1] - (1.0 - 3.25 * CODE_SECONDS)).abs() < 1e-12);
+        assert!((t[7] - (1.0 - 0.25 * CODE_SECONDS)).abs() < 1e-12);
+        assert!((t[15] - (1.0 + 3.75 * CODE_SECONDS)).abs() < 1e-12);
+        let t = window_times(1.0, settings(17, 2).audio_window_offsets());
+        assert!((t[8] - 1.0).abs() < 1e-12 && (t[16] - (1.0 + 4.0 * CODE_SECONDS)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_authors_window_is_eleven_code_starts_from_five_before_to_five_after() {
+        // Code from frame 60: first frame at 1.0 s, centre at 64 / 60 s.
+        let s = Settings {
+            audio_window_anchor: WindowAnchor::FirstFrame,
+            ..settings(11, 1)
+        };
+        let t = window_times(code_centre(60), s.audio_window_offsets());
+        assert_eq!(t.len(), 11);
+        for (j, t) in t.iter().enumerate() {
+            let start = 1.0 + (j as f64 - 5.0) * CODE_SECONDS;
+            assert!((t - start).abs() < 1e-12, "{j}: {t} against {start}");
+        }
+    }
+
+    #[test]
+    fn a_header_without_the_setting_samples_the_code_centres() {
+        let mut v = serde_json::to_value(Settings::default()).expect("settings");
+        let o = v.as_object_mut().expect("object");
+        o.remove("audio_samples_per_code");
+        o.remove("audio_window_samples");
+        for (k, n) in [
+            ("audio_codes_before", 4),
+            ("audio_codes_after", 4),
+            ("audio_stride_codes", 1),
+        ] {
+            o.insert(k.into(), n.into());
+        }
+        let s: Settings = serde_json::from_value(v).expect("old settings");
+        let t = window_times(1.0, s.audio_window_offsets());
+        assert_eq!(t, window_times(1.0, settings(9, 1).audio_window_offsets()));
+    }
+
+    #[test]
+    fn an_old_whole_text_radius_reads_as_it_was_meant_and_the_default_is_half_a_second() {
+        let mut v = serde_json::to_value(Settings::default()).expect("settings");
+        let o = v.as_object_mut().expect("object");
+        assert!(
+            !o.contains_key("audio_window_anchor"),
+            "the default is left out"
+        );
+        o.insert("text_radius_codes".into(), 3.into());
+        let s: Settings = serde_json::from_value(v).expect("old settings");
+        assert_eq!(s.text_radius_codes, 3.0);
+        assert_eq!(s.text_radius_seconds(), 3.0 * CODE_SECONDS);
+        assert_eq!(s.audio_window_anchor, WindowAnchor::CodeCentre);
+        assert!((Settings::default().text_radius_seconds() - 0.5).abs() < 1e-12);
+        assert_eq!(Settings::text_radius_codes_of(0.5), 3.75);
+        let bad = Settings {
+            text_radius_codes: -1.0,
+            ..Settings::default()
+        };
+        assert!(bad.check().is_err());
+    }
 }

@@ -16,10 +16,10 @@
 
 use crate::audio_features::AudioFeatureSpec;
 use crate::corpus::Word;
-use crate::database::build::sampling::{self, CODE_SECONDS};
 use crate::database::Settings;
 use crate::matching::matcher::STEP_FRAMES;
 use crate::models::AudioParams;
+use crate::sampling::{self, CODE_SECONDS};
 use crate::{Error, Result};
 
 /// How steps sample the speech: the database's settings and the audio quantizer's timing.
@@ -37,7 +37,7 @@ impl PlanConfig {
 
     /// The window's token indices for a step centred at `centre`, before end-of-speech clamping.
     fn window_tokens(&self, centre: f64) -> impl Iterator<Item = usize> + '_ {
-        sampling::window_times(centre, &self.settings)
+        sampling::window_times(centre, self.settings.audio_window_offsets())
             .into_iter()
             .map(|t| sampling::token_at(t, &self.audio, usize::MAX))
     }

@@ -25,7 +25,8 @@ impl FeatureRows {
         let Some(features) = &settings.audio_features else {
             return Ok(None);
         };
-        let spec = AudioFeatureSpec::unstandardised(features, settings)?;
+        let spec =
+            AudioFeatureSpec::unstandardised(features, settings.audio_window_offsets().collect())?;
         let bands = spec.bands();
         Ok(Some(FeatureRows {
             features: features.clone(),

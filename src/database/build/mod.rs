@@ -22,7 +22,6 @@
 mod audio_features;
 mod codes;
 mod mean;
-pub(crate) mod sampling;
 mod take;
 
 use super::header::{ClipEntry, Counts, Header, ModelHash, Settings, TakeEntry, FORMAT_NAME};
@@ -32,6 +31,7 @@ use crate::corpus::usable::discover_usable;
 use crate::matching::matcher::{pose_order_table, CODE_FRAMES, NO_SENTENCE, STEP_CODES};
 use crate::models::{ModelCard, ModelSet, Velocity};
 use crate::motion::{bvh, JointMap, Motion, Standardizer, CANONICAL_JOINTS, FRAME_DIM};
+use crate::sampling;
 use crate::{Error, Result};
 use indicatif::ProgressBar;
 use std::collections::HashMap;
@@ -218,7 +218,7 @@ fn add_variant(
             b.velocity_last
                 .extend_from_slice(&v.velocity[f + CODE_FRAMES - 1]);
             let centre = sampling::code_centre(f);
-            for t in sampling::window_times(centre, settings) {
+            for t in sampling::window_times(centre, settings.audio_window_offsets()) {
                 b.audio_windows
                     .push(take.symbols[sampling::token_at(t, audio, take.symbols.len())]);
             }

@@ -1,10 +1,10 @@
-//! Where a code position samples audio tokens, words and phase windows.
+//! Where a code position samples audio tokens, words and phase windows: one definition for the
+//! database build (every position of the corpus) and the engine (every step of test speech).
 //!
 //! A position's code covers frames `[f, f + 8)` of its take; its centre is at `(f + 4) / 60` s.
 //! Times are in seconds from the take's start.
 
 use crate::corpus::Word;
-use crate::database::Settings;
 use crate::models::{AudioParams, PHASE_WINDOW};
 
 /// Seconds per code (8 frames at 60 fps).
@@ -30,10 +30,11 @@ pub fn token_at(time: f64, params: &AudioParams, tokens: usize) -> usize {
     }
 }
 
-/// The audio window's sample times around `centre` ([`Settings::audio_window_offsets`]).
-pub fn window_times(centre: f64, settings: &Settings) -> Vec<f64> {
-    settings
-        .audio_window_offsets()
+/// The audio window's sample times around `centre`, `offsets` codes from it (a database's
+/// [`Settings::audio_window_offsets`](crate::database::Settings::audio_window_offsets)).
+pub fn window_times(centre: f64, offsets: impl IntoIterator<Item = f64>) -> Vec<f64> {
+    offsets
+        .into_iter()
         .map(|offset| offset_time(centre, offset))
         .collect()
 }
@@ -85,94 +86,6 @@ mod tests {
         assert_eq!(token_at(0.1125 + 0.006, &p, 100), 11);
         assert_eq!(token_at(-0.5, &p, 100), 0);
         assert_eq!(token_at(50.0, &p, 100), 99);
-    }
-
-    fn settings(samples: usize, per_code: usize) -> Settings {
-        Settings {
-            audio_window_samples: samples,
-            audio_samples_per_code: per_code,
-            ..Settings::default()
-        }
-    }
-
-    #[test]
-    fn nine_samples_a_code_apart_are_the_code_centres_four_each_side() {
-        let t = window_times(1.0, &settings(9, 1));
-        assert_eq!(t.len(), 9);
-        assert!((t[0] - (1.0 - 4.0 * CODE_SECONDS)).abs() < 1e-12);
-        assert!((t[4] - 1.0).abs() < 1e-12);
-        assert!((t[8] - (1.0 + 4.0 * CODE_SECONDS)).abs() < 1e-12);
-    }
-
-    #[test]
-    fn the_default_window_is_sixteen_half_codes_centred_on_the_code() {
-        let s = Settings::default();
-        let t = window_times(1.0, &s);
-        assert_eq!((t.len(), s.window()), (16, 16));
-        assert!((t[0] - (1.0 - 3.75 * CODE_SECONDS)).abs() < 1e-12);
-        assert!((t[1] - (1.0 - 3.25 * CODE_SECONDS)).abs() < 1e-12);
-        assert!((t[7] - (1.0 - 0.25 * CODE_SECONDS)).abs() < 1e-12);
-        assert!((t[15] - (1.0 + 3.75 * CODE_SECONDS)).abs() < 1e-12);
-        let t = window_times(1.0, &settings(17, 2));
-        assert!((t[8] - 1.0).abs() < 1e-12 && (t[16] - (1.0 + 4.0 * CODE_SECONDS)).abs() < 1e-12);
-    }
-
-    #[test]
-    fn the_authors_window_is_eleven_code_starts_from_five_before_to_five_after() {
-        // Code from frame 60: first frame at 1.0 s, centre at 64 / 60 s.
-        let s = Settings {
-            audio_window_anchor: crate::database::WindowAnchor::FirstFrame,
-            ..settings(11, 1)
-        };
-        let t = window_times(code_centre(60), &s);
-        assert_eq!(t.len(), 11);
-        for (j, t) in t.iter().enumerate() {
-            let start = 1.0 + (j as f64 - 5.0) * CODE_SECONDS;
-            assert!((t - start).abs() < 1e-12, "{j}: {t} against {start}");
-        }
-    }
-
-    #[test]
-    fn a_header_without_the_setting_samples_the_code_centres() {
-        let mut v = serde_json::to_value(Settings::default()).expect("settings");
-        let o = v.as_object_mut().expect("object");
-        o.remove("audio_samples_per_code");
-        o.remove("audio_window_samples");
-        for (k, n) in [
-            ("audio_codes_before", 4),
-            ("audio_codes_after", 4),
-            ("audio_stride_codes", 1),
-        ] {
-            o.insert(k.into(), n.into());
-        }
-        let s: Settings = serde_json::from_value(v).expect("old settings");
-        let t = window_times(1.0, &s);
-        assert_eq!(t, window_times(1.0, &settings(9, 1)));
-    }
-
-    #[test]
-    fn an_old_whole_text_radius_reads_as_it_was_meant_and_the_default_is_half_a_second() {
-        let mut v = serde_json::to_value(Settings::default()).expect("settings");
-        let o = v.as_object_mut().expect("object");
-        assert!(
-            !o.contains_key("audio_window_anchor"),
-            "the default is left out"
-        );
-        o.insert("text_radius_codes".into(), 3.into());
-        let s: Settings = serde_json::from_value(v).expect("old settings");
-        assert_eq!(s.text_radius_codes, 3.0);
-        assert_eq!(s.text_radius_seconds(), 3.0 * CODE_SECONDS);
-        assert_eq!(
-            s.audio_window_anchor,
-            crate::database::WindowAnchor::CodeCentre
-        );
-        assert!((Settings::default().text_radius_seconds() - 0.5).abs() < 1e-12);
-        assert_eq!(Settings::text_radius_codes_of(0.5), 3.75);
-        let bad = Settings {
-            text_radius_codes: -1.0,
-            ..Settings::default()
-        };
-        assert!(bad.check().is_err());
     }
 
     #[test]
