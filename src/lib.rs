@@ -3,6 +3,9 @@
 //! The core (motion, corpus, models, and later the database, matcher and stream session) knows
 //! nothing of its front ends; `cli` is a thin adapter over it.
 
+// Every `unsafe` block says why it holds.
+#![warn(clippy::undocumented_unsafe_blocks)]
+
 pub mod audio_features;
 pub mod cli;
 pub mod corpus;
