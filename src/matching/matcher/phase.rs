@@ -1,4 +1,5 @@
-//! Step 5: choosing between the two candidates at the join with the previous frames.
+//! Phase guidance (`guide_by_phase`): choosing between the two candidates at the join with the
+//! previous frames.
 //!
 //! Phase guidance, as we read the paper (§3.3) and the authors' code: with N_phase = 8 and
 //! N_stride = 3, the two vectors are

@@ -1,4 +1,4 @@
-//! Step 1: pose ranks from the precomputed pose-distance order, and the frequency ranks.
+//! Pose ranks (`rank_pose`): from the precomputed pose-distance order, and the frequency ranks.
 
 use crate::{Error, Result};
 
