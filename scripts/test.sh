@@ -1,14 +1,25 @@
 #!/usr/bin/env bash
-# The project's test command: sets up what is missing (idempotent), then runs the Rust tests,
-# the models/ Python tests, and the clients' and the page's tests (scripts/test_clients.sh:
-# the Python and JavaScript clients against a real server, the page in headless Chromium).
+# The project's test command: sets up what is missing (idempotent), checks formatting and lints,
+# then runs the Rust tests (those marked #[ignore = "needs …"] included: setup has made what they
+# need), the models/ Python tests, and the clients' and the page's tests
+# (scripts/test_clients.sh: the Python and JavaScript clients against a real server, the page in
+# headless Chromium). A test whose needs are still missing (the licensed takes in ../shared/data,
+# say) records why in a skip log; the script ends by printing how many were skipped and why.
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$repo"
 bash scripts/setup.sh
+skip_log="$(mktemp)"
+trap 'rm -f "$skip_log"' EXIT
+echo
+echo "==> cargo fmt --check"
+cargo fmt --check
+echo
+echo "==> cargo clippy"
+cargo clippy --release --all-targets -- -D warnings
 echo
 echo "==> cargo test"
-cargo test --release
+QPGESTURE_SKIP_LOG="$skip_log" cargo test --release -- --include-ignored
 echo
 echo "==> pytest (models/, bench/)"
 models/.venv/bin/python -m pytest -q bench
@@ -17,3 +28,11 @@ cd "$repo"
 echo
 echo "==> clients and the page (scripts/test_clients.sh)"
 bash scripts/test_clients.sh
+echo
+skipped="$(sort -u "$skip_log")"
+if [ -z "$skipped" ]; then
+  echo "==> skipped Rust tests: none"
+else
+  echo "==> skipped Rust tests: $(printf '%s\n' "$skipped" | sed 's/: .*//' | sort -u | wc -l)"
+  printf '%s\n' "$skipped" | sed 's/^/  /'
+fi

@@ -1,6 +1,7 @@
 //! `corpus check` on the real takes (skipped where ../shared/data is absent), through the
 //! library and through the built binary.
 
+mod skip;
 use qpgesture::corpus::check::check;
 use std::process::Command;
 
@@ -8,6 +9,7 @@ mod real_data;
 use real_data::shared_data;
 
 #[test]
+#[ignore = "needs the licensed takes in ../shared/data"]
 fn real_takes_are_usable() {
     let Some(data) = shared_data() else { return };
     for (folder, name, fps, frames, words) in [
@@ -41,6 +43,7 @@ fn real_takes_are_usable() {
 }
 
 #[test]
+#[ignore = "needs the licensed takes in ../shared/data"]
 fn binary_exits_zero_on_real_takes_and_prints_the_report() {
     let Some(data) = shared_data() else { return };
     let out = Command::new(env!("CARGO_BIN_EXE_qpgesture"))

@@ -2,6 +2,7 @@
 //! words): the safetensors file read back with the safetensors crate, and, where the models'
 //! virtual environment exists, with the Python reader (models/qpgesture_models/tensors.py).
 
+mod skip;
 use qpgesture::corpus::export::{export, ExportOptions, FORMAT};
 use qpgesture::motion::CANONICAL_JOINTS;
 use safetensors::{Dtype, SafeTensors};
@@ -160,7 +161,7 @@ fn export_writes_the_formats_tensors() {
     let tmp = tempfile::tempdir().unwrap();
     std::fs::create_dir(tmp.path().join("corpus")).unwrap();
     corpus(&tmp.path().join("corpus"));
-    let (out, file) = export_to(tmp.path(), true);
+    let (_, file) = export_to(tmp.path(), true);
 
     // a: 3 s → 180 frames at 60 fps; b: 2 s → 120 frames. Originals, then mirrored copies.
     let (shape, take_frames) = file.i64s("take_frames");
@@ -267,7 +268,15 @@ fn export_writes_the_formats_tensors() {
         hasher.update(std::fs::read(tmp.path().join("corpus").join(f)).unwrap());
     }
     assert_eq!(meta["corpus_sha256"], hex::encode(hasher.finalize()));
+}
 
+#[test]
+#[ignore = "needs the Python environment made by scripts/setup.sh"]
+fn the_models_python_reader_accepts_the_export() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::create_dir(tmp.path().join("corpus")).unwrap();
+    corpus(&tmp.path().join("corpus"));
+    let (out, _) = export_to(tmp.path(), true);
     python_reads(&out);
 }
 
@@ -276,10 +285,10 @@ fn python_reads(path: &Path) {
     let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
     let python = models.join(".venv/bin/python");
     if !python.is_file() {
-        eprintln!(
-            "skipping the Python check: {} not found (run scripts/setup.sh)",
+        skip::skip(format_args!(
+            "the Python check: {} not found (run scripts/setup.sh)",
             python.display()
-        );
+        ));
         return;
     }
     let script = "import sys; from qpgesture_models import tensors as T\n\
@@ -299,7 +308,7 @@ fn python_reads(path: &Path) {
         String::from_utf8_lossy(&out.stderr),
     );
     if stderr.contains("ModuleNotFoundError") {
-        eprintln!("skipping the Python check: {stderr}");
+        skip::skip(format_args!("the Python check: {stderr}"));
         return;
     }
     assert!(out.status.success(), "{stdout}\n{stderr}");
@@ -358,10 +367,11 @@ fn unusable_corpus_is_refused() {
 }
 
 #[test]
+#[ignore = "needs the licensed takes in ../shared/data"]
 fn real_takes_export() {
     let data = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/beat"));
     if !data.is_dir() {
-        eprintln!("skipping: real data not found at {}", data.display());
+        skip::skip(format_args!("real data not found at {}", data.display()));
         return;
     }
     let tmp = tempfile::tempdir().unwrap();

@@ -1,6 +1,7 @@
 //! Transcript readers on files: the real BEAT TextGrid, UTF-16 TextGrids as Praat writes them,
 //! GENEA TSV and JSON.
 
+mod skip;
 use qpgesture::corpus::words::{read_words, Word};
 use std::path::Path;
 
@@ -14,6 +15,7 @@ fn texts(words: &[Word]) -> Vec<&str> {
 }
 
 #[test]
+#[ignore = "needs the licensed takes in ../shared/data"]
 fn beat_textgrid_words_tier() {
     let Some(data) = shared_data() else { return };
     let words = read_words(&data.join("beat/2_scott_0_1_1.TextGrid")).unwrap();

@@ -2,6 +2,7 @@
 //! checked on what the database file holds. Skipped when the default text encoder
 //! (made by `scripts/setup.sh`) is absent.
 
+mod skip;
 use indicatif::ProgressBar;
 use qpgesture::corpus::synth::{self, SynthOptions};
 use qpgesture::database::{build, info, write, BuildOptions, Database, Settings};
@@ -14,10 +15,10 @@ use std::path::{Path, PathBuf};
 fn models() -> Option<ModelSet> {
     let path = card_path(&default_dir(), Role::TextEncoder);
     if !path.is_file() {
-        eprintln!(
-            "skipped: {} is absent (scripts/setup.sh exports the text encoder)",
+        skip::skip(format_args!(
+            "{} is absent (scripts/setup.sh exports the text encoder)",
             path.display()
-        );
+        ));
         return None;
     }
     Some(ModelSet::load(default_dir(), &SessionConfig::default()).expect("default models"))
@@ -39,6 +40,7 @@ fn corpus(dir: &Path) -> PathBuf {
 }
 
 #[test]
+#[ignore = "needs the text encoder exported by scripts/setup.sh"]
 fn a_synthetic_corpus_builds_into_a_consistent_database() {
     let Some(models) = models() else { return };
     let tmp = tempfile::tempdir().expect("tempdir");
@@ -208,6 +210,7 @@ fn a_synthetic_corpus_builds_into_a_consistent_database() {
 }
 
 #[test]
+#[ignore = "needs the text encoder exported by scripts/setup.sh"]
 fn a_folder_without_takes_is_refused() {
     let Some(models) = models() else { return };
     let tmp = tempfile::tempdir().expect("tempdir");
@@ -222,6 +225,7 @@ fn a_folder_without_takes_is_refused() {
 }
 
 #[test]
+#[ignore = "needs the text encoder exported by scripts/setup.sh"]
 fn the_command_line_builds_and_describes_a_database() {
     if models().is_none() {
         return;
@@ -278,6 +282,7 @@ fn fixture_models() -> ModelSet {
 }
 
 #[test]
+#[ignore = "needs the text encoder exported by scripts/setup.sh"]
 fn audio_features_are_built_on_request_and_match_by_cosine() {
     use qpgesture::audio_features::{
         mel_frames, AudioFeatureSettings, AudioFeatureSpec, MelStream,

@@ -2,6 +2,7 @@
 //! with a linear motion encoder built by the models' venv (skipped without it), and on the two
 //! real takes in `../shared/data` (skipped where absent).
 
+mod skip;
 use qpgesture::eval::feature::windows;
 use qpgesture::eval::frechet::compare;
 use qpgesture::eval::read_positions;
@@ -215,10 +216,10 @@ fn bad_input_exits_2_with_a_clear_message() {
 fn linear_encoder(dir: &Path) -> Option<PathBuf> {
     let python = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/.venv/bin/python");
     if !python.is_file() {
-        eprintln!(
-            "skipping the encoder test: {} not found (run scripts/setup.sh)",
+        skip::skip(format_args!(
+            "the encoder test: {} not found (run scripts/setup.sh)",
             python.display()
-        );
+        ));
         return None;
     }
     let script = r#"
@@ -287,6 +288,7 @@ fn expected_latents(path: &Path) -> Vec<Vec<f64>> {
 }
 
 #[test]
+#[ignore = "needs the Python environment made by scripts/setup.sh"]
 fn fgd_feature_with_a_linear_encoder_matches_the_hand_computed_latents() {
     let dir = tempfile::tempdir().unwrap();
     let Some(encoder) = linear_encoder(dir.path()) else {
@@ -396,13 +398,14 @@ fn corpus_positions_writes_each_take_as_its_eval_positions() {
 }
 
 #[test]
+#[ignore = "needs the licensed takes in ../shared/data"]
 fn the_two_real_takes_report_every_motion_metric() {
     let beat = PathBuf::from(DATA).join("beat/2_scott_0_1_1.bvh");
     let zeggs = PathBuf::from(DATA).join("zeggs/067_Speech_2_x_1_0.bvh");
     if !beat.is_file() || !zeggs.is_file() {
-        println!(
-            "skipping: the real takes are not in {DATA} (the real data lives in ../shared/data)"
-        );
+        skip::skip(format_args!(
+            "the real takes are not in {DATA} (the real data lives in ../shared/data)"
+        ));
         return;
     }
     let dir = tempfile::tempdir().unwrap();

@@ -4,6 +4,7 @@
 //!
 //! Needs espeak-ng (the synthetic speaker's voice); skips with a message without it.
 
+mod skip;
 use indicatif::ProgressBar;
 use qpgesture::corpus::synth::{self, SynthOptions};
 use qpgesture::eval::speech::{self, SpeechInputs};
@@ -25,7 +26,7 @@ fn corpus(dir: &Path, seed: u64, minutes: f64, takes: usize) -> Option<Vec<Strin
     match synth::generate(&options, &ProgressBar::hidden()) {
         Ok(manifest) => Some(manifest.takes.iter().map(|t| t.name.clone()).collect()),
         Err(e) if e.kind() == ErrorKind::Unavailable => {
-            eprintln!("skipping: the synthetic speaker needs espeak-ng ({e})");
+            skip::skip(format_args!("the synthetic speaker needs espeak-ng ({e})"));
             None
         }
         Err(e) => panic!("synth-corpus failed: {e}"),
@@ -38,6 +39,7 @@ fn arm_speed(path: &Path, fps: f64) -> Vec<f64> {
 }
 
 #[test]
+#[ignore = "needs espeak-ng (scripts/setup.sh installs it)"]
 fn natural_synthetic_motion_scores_above_its_shuffled_control() {
     let tmp = tempfile::tempdir().expect("temp dir");
     let dir = tmp.path().join("corpus");
@@ -176,7 +178,7 @@ fn generate(audio: &Path, words: &Path, out: &Path, codes: &Path, extra: &[&str]
 fn appropriateness_of_full_and_mismatched_on_the_default_database() {
     let db = qpgesture::database::default_path();
     if !db.exists() {
-        eprintln!("skipping: no default database at {}", db.display());
+        skip::skip(format_args!("no default database at {}", db.display()));
         return;
     }
     let tmp = tempfile::tempdir().expect("temp dir");

@@ -3,6 +3,7 @@
 //! (`scripts/setup.sh` builds `models/default/synthetic.qpgdb` and exports the text encoder).
 
 mod real_data;
+mod skip;
 mod speech_common;
 
 use qpgesture::corpus::read_wav;
@@ -52,6 +53,7 @@ fn codes(g: &Generation) -> Vec<[u32; 4]> {
 }
 
 #[test]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 fn pieces_give_what_the_whole_gives_and_a_seed_gives_the_same_codes() {
     let Some(d) = defaults() else { return };
     let tmp = tempfile::tempdir().expect("tempdir");
@@ -91,6 +93,7 @@ fn pieces_give_what_the_whole_gives_and_a_seed_gives_the_same_codes() {
 }
 
 #[test]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 fn different_speech_gives_different_motion() {
     let Some(d) = defaults() else { return };
     let tmp = tempfile::tempdir().expect("tempdir");
@@ -108,6 +111,7 @@ fn different_speech_gives_different_motion() {
 }
 
 #[test]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 fn each_ablation_chooses_only_from_the_modalities_it_keeps() {
     let Some(d) = defaults() else { return };
     let tmp = tempfile::tempdir().expect("tempdir");
@@ -185,6 +189,7 @@ fn arm_steps(motion: &Motion) -> Vec<f64> {
 /// Decoded chunk by chunk, each fading in from the previous decode: measured 1.12° a frame at the
 /// joins against 1.01° inside with the 512-code default VQ-VAE; without the cross-fade 1.28°.
 #[test]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 fn joins_between_steps_are_as_smooth_as_the_steps_inside() {
     let Some(d) = defaults() else { return };
     let tmp = tempfile::tempdir().expect("tempdir");
@@ -234,6 +239,7 @@ fn frame_steps(motion: &Motion) -> Vec<f64> {
 /// 0: 3.67 cm, then 1.47 and 0.22, against a 99th percentile of 3.61); decoded after copies of
 /// the first code it moves 0.62, then 0.57 and 0.53 (seeds 1–3: 1.1–1.7 cm against 2.7–2.9).
 #[test]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 fn the_first_frame_does_not_pop() {
     let Some(d) = defaults() else { return };
     let tmp = tempfile::tempdir().expect("tempdir");
@@ -271,6 +277,7 @@ fn qpgesture() -> Command {
 }
 
 #[test]
+#[ignore = "needs the licensed takes in ../shared/data and the default models made by scripts/setup.sh"]
 fn generate_on_the_beat_take_writes_a_60_fps_bvh_covering_the_audio_whose_arms_move() {
     let Some(_d) = defaults() else { return };
     let Some(data) = real_data::shared_data() else {
@@ -328,6 +335,7 @@ fn generate_on_the_beat_take_writes_a_60_fps_bvh_covering_the_audio_whose_arms_m
 }
 
 #[test]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 fn generate_refuses_bad_input_with_a_clear_message() {
     let Some(_d) = defaults() else { return };
     let tmp = tempfile::tempdir().expect("tempdir");
@@ -385,6 +393,7 @@ fn generate_refuses_bad_input_with_a_clear_message() {
 }
 
 #[test]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 fn the_cosine_ablation_matches_continuous_features_and_pieces_still_give_the_whole() {
     let Some(d) = defaults() else { return };
     assert!(

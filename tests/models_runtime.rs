@@ -2,6 +2,7 @@
 //! loading, probes, and each typed wrapper. Needs the ONNX Runtime library that
 //! `scripts/fetch_onnxruntime.sh` puts in `.runtime/` (found with no environment variable).
 
+mod skip;
 use qpgesture::models::check::{check_dir, reference_check};
 use qpgesture::models::probe::run_probe;
 use qpgesture::models::runtime::{find_library, Lookup};
@@ -242,16 +243,17 @@ fn toy_text_encoder_matches_its_stored_reference() {
 fn real_text_encoder() -> Option<TextEncoder> {
     let path = card_path(&default_dir(), Role::TextEncoder);
     if !path.is_file() {
-        eprintln!(
-            "skipped: {} is absent (scripts/setup.sh exports the text encoder)",
+        skip::skip(format_args!(
+            "{} is absent (scripts/setup.sh exports the text encoder)",
             path.display()
-        );
+        ));
         return None;
     }
     Some(TextEncoder::load(&path, &config()).unwrap())
 }
 
 #[test]
+#[ignore = "needs the text encoder exported by scripts/setup.sh"]
 fn real_text_encoder_matches_sentence_transformers() {
     let Some(te) = real_text_encoder() else {
         return;
@@ -272,6 +274,7 @@ fn real_text_encoder_matches_sentence_transformers() {
 /// other sentences, their number, their lengths and its place among them; and it stays within
 /// the last bits of the plain mode's.
 #[test]
+#[ignore = "needs the text encoder exported by scripts/setup.sh"]
 fn real_batch_invariant_text_encoder_gives_a_sentence_the_same_bits_in_every_batch() {
     let Some(te) = real_text_encoder() else {
         return;

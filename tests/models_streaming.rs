@@ -1,6 +1,7 @@
 //! The chunked audio quantizer gives exactly the batch tokens, whatever the chunk sizes
 //! (FORMATS.md's receptive-field rule), on the toy quantizer of tests/fixtures/models.
 
+mod skip;
 use proptest::prelude::*;
 use qpgesture::models::{AudioQuantizer, SessionConfig, Token};
 use rand::{Rng, SeedableRng};
@@ -114,10 +115,10 @@ fn the_default_quantizer_streams_exactly() {
         qpgesture::models::Role::AudioQuantizer,
     );
     if !card.is_file() {
-        eprintln!(
-            "skipped: {} is absent (the default models are trained and committed in models/default)",
+        skip::skip(format_args!(
+            "{} is absent (the default models are trained and committed in models/default)",
             card.display()
-        );
+        ));
         return;
     }
     let q = AudioQuantizer::load(&card, &SessionConfig::default()).unwrap();

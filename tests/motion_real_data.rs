@@ -1,5 +1,6 @@
 //! The motion layer on the two real takes in `../shared/data` (skipped where absent).
 
+mod skip;
 use std::path::PathBuf;
 
 use qpgesture::motion::{
@@ -32,10 +33,10 @@ const ZEGGS: Take = Take {
 fn load(take: &Take) -> Option<Motion> {
     let path = PathBuf::from(DATA).join(take.file);
     if !path.exists() {
-        println!(
-            "skipping: {} not found (the real data lives in ../shared/data)",
+        skip::skip(format_args!(
+            "{} not found (the real data lives in ../shared/data)",
             path.display()
-        );
+        ));
         return None;
     }
     let (motion, warnings) = bvh::read(&path).unwrap();
@@ -192,21 +193,25 @@ fn check_mirror(take: &Take) {
 }
 
 #[test]
+#[ignore = "needs the licensed takes in ../shared/data"]
 fn beat_take_reads_with_its_counts() {
     check_counts(&BEAT);
 }
 
 #[test]
+#[ignore = "needs the licensed takes in ../shared/data"]
 fn zeggs_take_reads_with_its_counts() {
     check_counts(&ZEGGS);
 }
 
 #[test]
+#[ignore = "needs the licensed takes in ../shared/data"]
 fn beat_take_round_trips() {
     check_round_trip(&BEAT);
 }
 
 #[test]
+#[ignore = "needs the licensed takes in ../shared/data"]
 fn zeggs_take_round_trips() {
     check_round_trip(&ZEGGS);
 }
@@ -232,24 +237,28 @@ fn frames_line_over_fewer_lines_warns_and_counts_the_lines() {
 }
 
 #[test]
+#[ignore = "needs the licensed takes in ../shared/data"]
 fn both_takes_have_the_15_canonical_joints() {
     check_canonical_joints(&BEAT);
     check_canonical_joints(&ZEGGS);
 }
 
 #[test]
+#[ignore = "needs the licensed takes in ../shared/data"]
 fn both_takes_resample_to_60_fps() {
     check_resample(&BEAT);
     check_resample(&ZEGGS);
 }
 
 #[test]
+#[ignore = "needs the licensed takes in ../shared/data"]
 fn both_takes_give_finite_features() {
     check_features(&BEAT);
     check_features(&ZEGGS);
 }
 
 #[test]
+#[ignore = "needs the licensed takes in ../shared/data"]
 fn both_takes_mirrored_twice_are_unchanged() {
     check_mirror(&BEAT);
     check_mirror(&ZEGGS);

@@ -3,6 +3,7 @@
 //! upper arms, forearms and hands on every rig, sides stay sides, and the BVH, GLB and SMPL-X
 //! files reopen to the same frames.
 
+mod skip;
 use qpgesture::corpus::synth::skeleton::skeleton as database_skeleton;
 use qpgesture::motion::{bvh, forward, Axis, JointMap, Motion, Pose, Quat, Skeleton};
 use qpgesture::retarget::builtin::BUILTIN_RIGS;
@@ -678,13 +679,14 @@ fn smplx_npz_round_trips_through_its_own_forward_kinematics() {
 }
 
 #[test]
+#[ignore = "needs the Python environment made by scripts/setup.sh"]
 fn numpy_reads_the_npz() {
     let python = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/.venv/bin/python");
     if !python.exists() {
-        eprintln!(
-            "skipped: {} is absent (made by scripts/setup.sh)",
+        skip::skip(format_args!(
+            "{} is absent (made by scripts/setup.sh)",
             python.display()
-        );
+        ));
         return;
     }
     let motion = source_motion();

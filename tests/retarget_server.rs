@@ -4,6 +4,7 @@
 //! default database and text encoder.
 
 mod server_common;
+mod skip;
 mod speech_common;
 
 use futures::{SinkExt, StreamExt};
@@ -140,6 +141,7 @@ fn generate_bvh(take: &Take, target: &str, out: &Path) -> qpgesture::motion::Mot
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 async fn a_grpc_stream_with_a_target_gives_the_frames_of_generate_target() {
     if !server_common::setup_present() {
         return;
@@ -236,6 +238,7 @@ async fn ws_stream(server: &Server, config: Value, audio: &[u8]) -> (Vec<Value>,
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 async fn websocket_and_http_take_a_target() {
     if !server_common::setup_present() {
         return;

@@ -2,6 +2,7 @@
 //! Skipped with a note when setup has not made the default database and text encoder.
 
 mod server_common;
+mod skip;
 mod speech_common;
 
 use server_common::Server;
@@ -250,6 +251,7 @@ fn check_complete(got: &Received, want: &[Vec<u32>], frames: usize) {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 async fn a_stream_in_100_ms_chunks_gets_every_step_with_the_codes_of_generate() {
     if !ready() {
         return;
@@ -296,6 +298,7 @@ async fn a_stream_in_100_ms_chunks_gets_every_step_with_the_codes_of_generate() 
 /// With `--text-batch`, streams running together share the text encoder's batches and each
 /// gets the codes of `generate --batch-invariant-text`; without it (the default), `generate`'s.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 async fn concurrent_streams_get_generates_codes_with_and_without_text_batching() {
     if !ready() {
         return;
@@ -336,6 +339,7 @@ struct Bad {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 async fn every_bad_input_gets_its_status_while_a_healthy_stream_runs_to_its_end() {
     if !ready() {
         return;
@@ -492,6 +496,7 @@ async fn every_bad_input_gets_its_status_while_a_healthy_stream_runs_to_its_end(
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 async fn a_client_that_leaves_frees_its_session_and_a_full_server_refuses_at_once() {
     if !ready() {
         return;
@@ -543,6 +548,7 @@ async fn a_client_that_leaves_frees_its_session_and_a_full_server_refuses_at_onc
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 async fn an_idle_stream_times_out() {
     if !ready() {
         return;
@@ -560,6 +566,7 @@ async fn an_idle_stream_times_out() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 async fn sigterm_ends_running_streams_with_unavailable_within_the_grace() {
     if !ready() {
         return;

@@ -4,6 +4,7 @@
 //! Skipped with a note when setup has not made the default models.
 
 mod server_common;
+mod skip;
 mod speech_common;
 
 use base64::Engine as _;
@@ -11,6 +12,7 @@ use serde_json::json;
 use server_common::{expected, http, setup_present, Server, Take};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 async fn health_readiness_info_and_metrics() {
     if !setup_present() {
         return;
@@ -60,6 +62,7 @@ async fn health_readiness_info_and_metrics() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 async fn generate_answers_a_bvh_or_the_steps_and_400_for_a_bad_body() {
     if !setup_present() {
         return;

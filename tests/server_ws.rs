@@ -5,6 +5,7 @@
 //! frees its place. Skipped with a note when setup has not made the default models.
 
 mod server_common;
+mod skip;
 mod speech_common;
 
 use futures::{SinkExt, StreamExt};
@@ -146,6 +147,7 @@ fn check_stream(r: &Received, want: &server_common::Expected) {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 async fn a_websocket_stream_gives_the_codes_of_generate() {
     if !setup_present() {
         return;
@@ -181,6 +183,7 @@ fn text(v: Value) -> Message {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 async fn bad_input_gets_its_error_and_close_code_and_harms_no_other_stream() {
     if !setup_present() {
         return;
@@ -264,6 +267,7 @@ async fn bad_input_gets_its_error_and_close_code_and_harms_no_other_stream() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 async fn a_client_that_leaves_frees_its_place_and_a_full_server_answers_429() {
     if !setup_present() {
         return;
@@ -311,6 +315,7 @@ async fn a_client_that_leaves_frees_its_place_and_a_full_server_answers_429() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 async fn sigterm_ends_a_running_stream_with_unavailable_and_1013_within_the_grace() {
     if !setup_present() {
         return;

@@ -2,6 +2,7 @@
 //! and seed, a stream fed in chunks gives `generate`'s codes and frames. Skipped with a note
 //! when setup has not made the default database and text encoder.
 
+mod skip;
 mod speech_common;
 
 use qpgesture::corpus::{read_wav, Word};
@@ -133,6 +134,7 @@ fn offline(served: &ServedDatabase, wav: &Path, words: &[Word]) -> engine::Gener
 }
 
 #[test]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 fn a_stream_gives_the_codes_and_frames_of_generate() {
     let Some(served) = served() else { return };
     let tmp = tempfile::tempdir().expect("tempdir");
@@ -171,6 +173,7 @@ fn a_stream_gives_the_codes_and_frames_of_generate() {
 }
 
 #[test]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 fn a_stream_at_another_rate_in_stereo_gives_the_codes_of_generate_on_the_same_wav() {
     let Some(served) = served() else { return };
     let tmp = tempfile::tempdir().expect("tempdir");
@@ -194,6 +197,7 @@ fn a_stream_at_another_rate_in_stereo_gives_the_codes_of_generate_on_the_same_wa
 }
 
 #[test]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 fn late_words_are_waited_for_then_the_step_goes_ahead_with_a_warning() {
     let Some(served) = served() else { return };
     let tmp = tempfile::tempdir().expect("tempdir");
@@ -256,6 +260,7 @@ fn late_words_are_waited_for_then_the_step_goes_ahead_with_a_warning() {
 }
 
 #[test]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 fn bad_settings_and_bad_audio_are_refused() {
     let Some(served) = served() else { return };
     for (rate, channels) in [(0, 1), (192_001, 1), (16_000, 0)] {
@@ -303,6 +308,7 @@ fn bad_settings_and_bad_audio_are_refused() {
 }
 
 #[test]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 fn an_audio_only_stream_never_waits_for_words() {
     let Some(served) = served() else { return };
     let tmp = tempfile::tempdir().expect("tempdir");

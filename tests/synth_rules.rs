@@ -1,6 +1,7 @@
 //! The synthetic speaker follows its documented rules (docs/SYNTHETIC_SPEAKER.md), checked on
 //! the files it writes: word times against the audio, gesture events against the motion.
 
+mod skip;
 mod synth_common;
 
 use qpgesture::corpus::synth::{lexicon, Handedness};
@@ -466,7 +467,8 @@ fn check_liveliness(t: &Take, min_speed: f64) -> Liveliness {
 #[ignore = "needs a corpus directory in QPGESTURE_SYNTH_CORPUS"]
 fn rules_hold_on_the_corpus_in_env() {
     let Some(dir) = std::env::var_os("QPGESTURE_SYNTH_CORPUS") else {
-        panic!("set QPGESTURE_SYNTH_CORPUS to a synth-corpus output directory");
+        skip::skip("QPGESTURE_SYNTH_CORPUS names no synth-corpus output directory");
+        return;
     };
     let dir = std::path::PathBuf::from(dir);
     let m = read_json(&dir.join("corpus.json"));

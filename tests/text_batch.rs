@@ -1,6 +1,7 @@
 //! The server's text batcher: requests that wait together run as one batch, and every answer
 //! is the encoder's embedding of that sentence alone, bit for bit.
 
+mod skip;
 use qpgesture::models::set::card_path;
 use qpgesture::models::{default_dir, Role, SessionConfig, TextEncoder};
 use qpgesture::server::metrics::Metrics;
@@ -15,13 +16,14 @@ fn metric(metrics: &Metrics, name: &str) -> f64 {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs the text encoder exported by scripts/setup.sh"]
 async fn waiting_requests_share_a_batch_and_get_their_own_embeddings() {
     let path = card_path(&default_dir(), Role::TextEncoder);
     if !path.is_file() {
-        eprintln!(
-            "skipped: {} is absent (scripts/setup.sh exports the text encoder)",
+        skip::skip(format_args!(
+            "{} is absent (scripts/setup.sh exports the text encoder)",
             path.display()
-        );
+        ));
         return;
     }
     let encoder = TextEncoder::load(&path, &SessionConfig::default())

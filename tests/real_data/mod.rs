@@ -8,10 +8,10 @@ pub fn shared_data() -> Option<PathBuf> {
     if dir.is_dir() {
         Some(dir)
     } else {
-        eprintln!(
-            "skipping: real data not found at {} (../shared/data)",
+        super::skip::skip(format_args!(
+            "real data not found at {} (../shared/data)",
             dir.display()
-        );
+        ));
         None
     }
 }

@@ -17,10 +17,10 @@ pub fn defaults_present() -> bool {
     let text = card_path(&default_dir(), Role::TextEncoder);
     for path in [text, default_path()] {
         if !path.is_file() {
-            eprintln!(
-                "skipped: {} is absent (made by scripts/setup.sh)",
+            super::skip::skip(format_args!(
+                "{} is absent (made by scripts/setup.sh)",
                 path.display()
-            );
+            ));
             return false;
         }
     }
