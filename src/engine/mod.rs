@@ -5,7 +5,9 @@
 //! - [`text`]: context sentences to embeddings.
 //! - [`frames`]: the chosen codes to frames through the VQ-VAE decoder, chunk by chunk.
 //! - [`motion`]: frames to a BVH motion on the database's skeleton.
-//! - [`offline`]: a whole utterance through all of the above (`qpgesture generate`).
+//! - [`step_engine`]: all of the above as one object, which offline generation and a stream
+//!   session both drive.
+//! - [`offline`]: a whole utterance through a step engine (`qpgesture generate`).
 //! - [`record`]: the codes JSON.
 //! - [`reconstruct`]: a take through the VQ-VAE and back (the decoding ceiling).
 //!
@@ -22,6 +24,7 @@ pub mod offline;
 pub mod plan;
 pub mod reconstruct;
 pub mod record;
+pub mod step_engine;
 pub mod text;
 
 pub use frames::{FrameDecoder, DEFAULT_LOOKAHEAD_CODES, JOIN_CROSSFADE_FRAMES};
@@ -31,4 +34,5 @@ pub use offline::{generate, Generation, OfflineConfig, Speech};
 pub use plan::{frames_for, PlanConfig, PlannedStep, StepPlanner};
 pub use reconstruct::{reconstruct, Reconstruction};
 pub use record::StepJson;
+pub use step_engine::{EngineConfig, EngineStep, StepDurations, StepEngine};
 pub use text::{unit, ContextEmbedder};

@@ -1,11 +1,9 @@
-//! Offline generation: a whole utterance through the same planner, matcher and frame decoder a
-//! stream uses.
+//! Offline generation: a whole utterance through the same [`StepEngine`] a stream drives.
 
-use super::frames::FrameDecoder;
-use super::generator::{Generator, StepRecord};
-use super::plan::{frames_for, PlanConfig, StepPlanner};
-use super::text::ContextEmbedder;
-use crate::audio_features::{AudioFeatureSpec, MelStream};
+use super::generator::StepRecord;
+use super::plan::{frames_for, PlanConfig};
+use super::step_engine::{EngineConfig, StepEngine};
+use crate::audio_features::AudioFeatureSpec;
 use crate::corpus::Word;
 use crate::database::Database;
 use crate::matching::matcher::{AudioMetric, Controls};
@@ -49,7 +47,9 @@ pub struct Generation {
     pub frames: Vec<Frame>,
 }
 
-/// Generates gestures for `speech` over `db`, whose models `models` must be.
+/// Generates gestures for `speech` over `db`, whose models `models` must be: the whole utterance
+/// through a [`StepEngine`], the words first, the audio in `chunk_samples` pieces, as a stream
+/// feeds one.
 pub fn generate(
     db: &Database,
     models: &ModelSet,
@@ -58,70 +58,50 @@ pub fn generate(
 ) -> Result<Generation> {
     db.check_models(models)?;
     let data = db.match_data()?;
-    let mut generator = Generator::new(data, config.controls.clone())?;
-    let mut planner = StepPlanner::new(PlanConfig {
-        settings: db.header().settings.clone(),
-        audio: models.audio.params().clone(),
-    });
-    let cosine = config.controls.ablation.audio
-        && config.controls.ablation.audio_metric == AudioMetric::Cosine;
-    let mut mel = None;
-    if cosine {
-        let spec = AudioFeatureSpec::from_settings(&db.header().settings)?;
-        mel = Some(MelStream::new(spec.mel())?);
-        planner = planner.with_audio_features(spec);
-    }
-    let mut embedder = ContextEmbedder::new(models.text.clone());
-    let mut decoder = FrameDecoder::new(models.vqvae_decoder.clone(), config.lookahead_codes);
-    let mut quantizer = models.audio.stream();
+    let settings = &db.header().settings;
+    let ablation = config.controls.ablation;
+    let features = if ablation.audio && ablation.audio_metric == AudioMetric::Cosine {
+        Some(AudioFeatureSpec::from_settings(settings)?)
+    } else {
+        None
+    };
+    let engine_config = EngineConfig {
+        plan: PlanConfig {
+            settings: settings.clone(),
+            audio: models.audio.params().clone(),
+        },
+        controls: config.controls.clone(),
+        features,
+        lookahead_codes: Some(config.lookahead_codes),
+    };
+    let mut engine = StepEngine::new(data, models, engine_config)?;
     let total_frames = frames_for(speech.seconds);
     if total_frames == 0 {
         return Err(Error::invalid("the speech is empty: no frame to generate"));
     }
 
     for w in &speech.words {
-        planner.push_word(w.clone())?;
+        engine.planner_mut().push_word(w.clone())?;
     }
-    planner.words_complete_until(f64::INFINITY);
+    engine.planner_mut().words_complete_until(f64::INFINITY);
     let chunk = config.chunk_samples.unwrap_or(speech.samples.len()).max(1);
     let mut steps = Vec::new();
     let mut frames = Vec::with_capacity(total_frames as usize + 32);
-    let text_on = config.controls.ablation.text;
-    let mut run_ready = |planner: &mut StepPlanner, frames: &mut Vec<Frame>| -> Result<()> {
-        while let Some(planned) = planner.next_ready()? {
-            let text = match (&planned.context, text_on) {
-                (Some(sentence), true) => Some(embedder.embed(sentence)?),
-                _ => None,
-            };
-            let record = generator.step(planned, text.as_deref())?;
-            frames.extend(decoder.push(&record.choice.codes)?);
-            steps.push(record);
+    let mut run_ready = |engine: &mut StepEngine, frames: &mut Vec<Frame>| -> Result<()> {
+        while let Some(planned) = engine.planner_mut().next_ready()? {
+            let step = engine.step(planned)?;
+            frames.extend(step.frames);
+            steps.push(step.record);
         }
         Ok(())
     };
     for piece in speech.samples.chunks(chunk) {
-        let tokens = quantizer.push(piece)?;
-        let symbols = tokens
-            .iter()
-            .map(|t| fold(models, t))
-            .collect::<Result<Vec<u32>>>()?;
-        planner.push_symbols(&symbols)?;
-        if let Some(mel) = mel.as_mut() {
-            let mut frames = Vec::new();
-            mel.push(piece, &mut frames);
-            planner.push_feature_frames(&frames)?;
-        }
-        run_ready(&mut planner, &mut frames)?;
+        engine.push_audio(piece)?;
+        run_ready(&mut engine, &mut frames)?;
     }
-    planner.finish(total_frames)?;
-    run_ready(&mut planner, &mut frames)?;
-    frames.extend(decoder.finish()?);
+    engine.planner_mut().finish(total_frames)?;
+    run_ready(&mut engine, &mut frames)?;
+    frames.extend(engine.finish_frames()?);
     frames.truncate(total_frames as usize);
     Ok(Generation { steps, frames })
-}
-
-/// One token folded into the database's symbol alphabet.
-pub fn fold(models: &ModelSet, token: &[u32]) -> Result<u32> {
-    let s = models.audio.symbol(token)?;
-    u32::try_from(s).map_err(|_| Error::mismatch("audio_quantizer", "folded symbols exceed u32"))
 }

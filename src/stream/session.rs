@@ -11,14 +11,10 @@
 use super::format::format_frames;
 use super::pcm::{decode, Encoding};
 use super::served::ServedDatabase;
-use crate::audio_features::MelStream;
 use crate::corpus::resample::StreamResampler;
 use crate::corpus::{Word, SAMPLE_RATE};
-use crate::engine::{
-    frames_for, ContextEmbedder, FrameDecoder, Generator, StepPlanner, StepRecord,
-};
+use crate::engine::{frames_for, EngineConfig, StepEngine, StepRecord};
 use crate::matching::matcher::{AudioMetric, Controls};
-use crate::models::StreamingQuantizer;
 use crate::retarget::{Retargeter, Rig};
 use crate::{Error, Result};
 use std::collections::BTreeMap;
@@ -165,14 +161,10 @@ pub struct Session {
     served: Arc<ServedDatabase>,
     settings: StreamSettings,
     resampler: StreamResampler,
-    quantizer: StreamingQuantizer,
-    mel: Option<MelStream>,
-    planner: StepPlanner,
-    generator: Generator<'static>,
-    decoder: Option<FrameDecoder>,
+    /// The planner, quantizer, embedder, matcher and decoder, as offline generation drives them.
+    engine: StepEngine<'static>,
     /// Retargets quaternion frames to the stream's target rig.
     retarget: Option<Retargeter>,
-    embedder: ContextEmbedder,
     /// Steps before this one had their settled contexts handed out by `contexts_to_embed`.
     contexts_handed_until: u64,
     /// Source-rate samples received.
@@ -204,28 +196,27 @@ impl Session {
         settings.check()?;
         let ablation = settings.controls.ablation;
         let cosine = ablation.audio && ablation.audio_metric == AudioMetric::Cosine;
-        let mut planner = StepPlanner::new(served.plan.clone());
-        let mut mel = None;
-        if cosine {
-            let spec = served.features.clone().ok_or_else(|| {
+        let features = if cosine {
+            Some(served.features.clone().ok_or_else(|| {
                 Error::mismatch(
                     format!("database {}", served.name),
                     "the cosine audio ablation needs audio features, which it was built without",
                 )
-            })?;
-            mel = Some(MelStream::new(spec.mel())?);
-            planner = planner.with_audio_features(spec);
-        }
+            })?)
+        } else {
+            None
+        };
+        let config = EngineConfig {
+            plan: served.plan.clone(),
+            controls: settings.controls.clone(),
+            features,
+            lookahead_codes: (settings.frames != FrameFormat::None)
+                .then_some(settings.lookahead_codes),
+        };
+        let mut engine = StepEngine::new(served.data(), &served.models, config)?;
         if !settings.expect_words || !ablation.text {
-            planner.words_complete_until(f64::INFINITY);
+            engine.planner_mut().words_complete_until(f64::INFINITY);
         }
-        let generator = Generator::new(served.data(), settings.controls.clone())?;
-        let decoder = (settings.frames != FrameFormat::None).then(|| {
-            FrameDecoder::new(
-                served.models.vqvae_decoder.clone(),
-                settings.lookahead_codes,
-            )
-        });
         let retarget = match &settings.target {
             Some(rig) => Some(Retargeter::new(&served.skeleton, &served.map, rig.clone())?),
             None => None,
@@ -233,13 +224,8 @@ impl Session {
         Ok(Session {
             retarget,
             resampler: StreamResampler::new(settings.sample_rate, SAMPLE_RATE)?,
-            quantizer: served.models.audio.stream(),
-            embedder: ContextEmbedder::new(served.models.text.clone()),
+            engine,
             contexts_handed_until: 0,
-            mel,
-            planner,
-            generator,
-            decoder,
             samples_in: 0,
             last_word_start: f64::NEG_INFINITY,
             ready_since: None,
@@ -263,12 +249,12 @@ impl Session {
             return Vec::new();
         }
         let mut out: Vec<String> = Vec::new();
-        for (k, sentence) in self.planner.settled_contexts(CONTEXTS_AHEAD) {
+        for (k, sentence) in self.engine.planner().settled_contexts(CONTEXTS_AHEAD) {
             if k < self.contexts_handed_until {
                 continue;
             }
             self.contexts_handed_until = k + 1;
-            if !self.embedder.contains(&sentence) && !out.contains(&sentence) {
+            if !self.engine.embedder().contains(&sentence) && !out.contains(&sentence) {
                 out.push(sentence);
             }
         }
@@ -285,7 +271,7 @@ impl Session {
             )));
         }
         for (sentence, e) in sentences.into_iter().zip(raw) {
-            self.embedder.insert(sentence, e);
+            self.engine.embedder_mut().insert(sentence, e);
         }
         Ok(())
     }
@@ -342,23 +328,8 @@ impl Session {
         self.samples_in += samples.len() as u64;
         self.last_audio_at = Some(now);
         let at16 = self.resampler.push(samples)?;
-        self.feed_16k(&at16)?;
+        self.engine.push_audio(&at16)?;
         self.run(now)
-    }
-
-    fn feed_16k(&mut self, samples: &[f32]) -> Result<()> {
-        let tokens = self.quantizer.push(samples)?;
-        let mut symbols = Vec::with_capacity(tokens.len());
-        for t in &tokens {
-            symbols.push(crate::engine::offline::fold(&self.served.models, t)?);
-        }
-        self.planner.push_symbols(&symbols)?;
-        if let Some(mel) = self.mel.as_mut() {
-            let mut frames = Vec::new();
-            mel.push(samples, &mut frames);
-            self.planner.push_feature_frames(&frames)?;
-        }
-        Ok(())
     }
 
     /// Adds a word (seconds from the stream's start). Words out of order, or starting far past
@@ -395,7 +366,7 @@ impl Session {
         self.stats.words += 1;
         let mut out = Vec::new();
         let start = word.start;
-        if start < self.planner.words_known_until() {
+        if start < self.engine.planner().words_known_until() {
             self.stats.dropped_words += 1;
             out.push(Output::Warning {
                 code: "word_dropped",
@@ -405,8 +376,8 @@ impl Session {
                 ),
             });
         } else {
-            self.planner.push_word(word)?;
-            self.planner.words_complete_until(start);
+            self.engine.planner_mut().push_word(word)?;
+            self.engine.planner_mut().words_complete_until(start);
         }
         out.extend(self.run(now)?);
         Ok(out)
@@ -421,14 +392,14 @@ impl Session {
     pub fn on_deadline(&mut self, now: Instant) -> Result<Vec<Output>> {
         let mut out = Vec::new();
         while self.deadline().is_some_and(|d| d <= now) {
-            let Some(planned) = self.planner.next_without_waiting()? else {
+            let Some(planned) = self.engine.planner_mut().next_without_waiting()? else {
                 self.ready_since = None;
                 break;
             };
             let index = planned.index;
             // Words for this step's context that come later are dropped.
             let until = planned.centre + self.served.plan.text_radius();
-            self.planner.words_complete_until(until);
+            self.engine.planner_mut().words_complete_until(until);
             self.stats.late_steps += 1;
             out.push(Output::Warning {
                 code: "words_late",
@@ -452,25 +423,20 @@ impl Session {
             return Err(Error::invalid("the stream ended without audio"));
         }
         let rest = self.resampler.finish()?;
-        self.feed_16k(&rest)?;
+        self.engine.push_audio(&rest)?;
         let total = frames_for(self.audio_seconds());
-        self.planner.finish(total)?;
+        self.engine.planner_mut().finish(total)?;
         self.total_frames = Some(total);
         self.ready_since = None;
         let outputs = self.run(now)?;
         let frames_start = self.frames_out;
-        let mut frames = match self.decoder.as_mut() {
-            Some(decoder) => {
-                let f = decoder.finish()?;
-                format_frames(
-                    &self.served,
-                    self.settings.frames,
-                    self.retarget.as_mut(),
-                    &f,
-                )?
-            }
-            None => Vec::new(),
-        };
+        let last = self.engine.finish_frames()?;
+        let mut frames = format_frames(
+            &self.served,
+            self.settings.frames,
+            self.retarget.as_mut(),
+            &last,
+        )?;
         // The last step runs past the end of the audio; its frames there are cut.
         frames.truncate(total.saturating_sub(frames_start) as usize);
         self.frames_out += frames.len() as u64;
@@ -501,7 +467,7 @@ impl Session {
     fn run(&mut self, now: Instant) -> Result<Vec<Output>> {
         let mut out = Vec::new();
         loop {
-            if let Some(planned) = self.planner.next_ready()? {
+            if let Some(planned) = self.engine.planner_mut().next_ready()? {
                 let since = self
                     .ready_since
                     .take()
@@ -510,7 +476,7 @@ impl Session {
                 out.push(self.match_step(planned, since, now, false)?);
                 continue;
             }
-            if self.planner.audio_ready() && self.ready_since.is_none() {
+            if self.engine.planner().audio_ready() && self.ready_since.is_none() {
                 self.ready_since = Some(now);
             }
             break;
@@ -525,32 +491,19 @@ impl Session {
         now: Instant,
         words_late: bool,
     ) -> Result<Output> {
-        let text_on = self.settings.controls.ablation.text;
-        let started = Instant::now();
-        let text = match (&planned.context, text_on) {
-            (Some(sentence), true) => Some(self.embedder.embed(sentence)?),
-            _ => None,
-        };
-        let text_us = started.elapsed().as_micros() as u64;
-        let started = Instant::now();
-        let record = self.generator.step(planned, text.as_deref())?;
-        let match_us = started.elapsed().as_micros() as u64;
+        let step = self.engine.step(planned)?;
+        let record = step.record;
         let started = Instant::now();
         let frames_start = self.frames_out;
-        let frames = match self.decoder.as_mut() {
-            Some(d) => {
-                let f = d.push(&record.choice.codes)?;
-                format_frames(
-                    &self.served,
-                    self.settings.frames,
-                    self.retarget.as_mut(),
-                    &f,
-                )?
-            }
-            None => Vec::new(),
-        };
+        let frames = format_frames(
+            &self.served,
+            self.settings.frames,
+            self.retarget.as_mut(),
+            &step.frames,
+        )?;
         self.frames_out += frames.len() as u64;
-        let decode_us = started.elapsed().as_micros() as u64;
+        let (text_us, match_us) = (step.durations.text_us, step.durations.match_us);
+        let decode_us = step.durations.decode_us + started.elapsed().as_micros() as u64;
         let timings = StepTimings {
             match_us,
             text_us,
