@@ -19,7 +19,9 @@ use qpgesture::matching::matcher::Controls;
 use qpgesture::models::{default_dir, ModelSet, SessionConfig};
 use qpgesture::motion::{apply_features, Pose, Quat};
 use qpgesture::retarget::{builtin::BUILTIN_RIGS, Retargeter, Rig, Rigs};
-use qpgesture::stream::{Encoding, FrameFormat, Output, ServedDatabase, Session, StreamSettings};
+use qpgesture::stream::{
+    Encoding, FrameFormat, InputLimits, Output, ServedDatabase, Session, StreamSettings,
+};
 use std::hint::black_box;
 use std::path::Path;
 use std::sync::Arc;
@@ -81,6 +83,7 @@ fn settings(target: Option<Arc<Rig>>) -> StreamSettings {
         max_stream_seconds: 3600.0,
         max_word_lead_seconds: 3600.0,
         expect_words: true,
+        input: InputLimits::default(),
         target,
     }
 }

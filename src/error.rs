@@ -21,6 +21,10 @@ pub enum ErrorKind {
     Exhausted,
     /// A time limit passed (an idle stream).
     TimedOut,
+    /// A request or message larger than the limit.
+    TooLarge,
+    /// The peer broke its transport's protocol (a malformed WebSocket frame).
+    Protocol,
     /// Reading or writing failed (a file that does not exist is [`ErrorKind::NotFound`]).
     Io,
     /// A bug or an impossible state.
@@ -57,6 +61,10 @@ pub enum Error {
     #[error("{0}")]
     TimedOut(String),
     #[error("{0}")]
+    TooLarge(String),
+    #[error("{0}")]
+    Protocol(String),
+    #[error("{0}")]
     Internal(String),
 }
 
@@ -74,6 +82,8 @@ impl Error {
             Error::Unavailable(m) => Error::Unavailable(format!("{what}: {m}")),
             Error::Exhausted(m) => Error::Exhausted(format!("{what}: {m}")),
             Error::TimedOut(m) => Error::TimedOut(format!("{what}: {m}")),
+            Error::TooLarge(m) => Error::TooLarge(format!("{what}: {m}")),
+            Error::Protocol(m) => Error::Protocol(format!("{what}: {m}")),
             Error::Internal(m) => Error::Internal(format!("{what}: {m}")),
             e @ (Error::Io { .. } | Error::Parse { .. }) => e,
         }
@@ -92,6 +102,8 @@ impl Error {
             Error::Unavailable(_) => ErrorKind::Unavailable,
             Error::Exhausted(_) => ErrorKind::Exhausted,
             Error::TimedOut(_) => ErrorKind::TimedOut,
+            Error::TooLarge(_) => ErrorKind::TooLarge,
+            Error::Protocol(_) => ErrorKind::Protocol,
             Error::Internal(_) => ErrorKind::Internal,
         }
     }
@@ -120,5 +132,41 @@ impl Error {
             what: what.into(),
             message: message.into(),
         }
+    }
+}
+
+/// The most characters of a client's input that a message quotes (see [`echo`]).
+pub const ECHO_CHARS: usize = 64;
+
+/// `text` cut to at most `max` characters, on a character boundary, with "…" when cut.
+pub fn truncated(text: &str, max: usize) -> std::borrow::Cow<'_, str> {
+    match text.char_indices().nth(max) {
+        None => std::borrow::Cow::Borrowed(text),
+        Some((end, _)) => std::borrow::Cow::Owned(format!("{}…", &text[..end])),
+    }
+}
+
+/// A client's input as a message quotes it: in quotes, escaped, cut to [`ECHO_CHARS`]
+/// characters. Every message that echoes what a client sent uses it, so that an error's text
+/// (a gRPC status travels in a header) stays small whatever the input.
+pub fn echo(text: &str) -> String {
+    format!("{:?}", truncated(text, ECHO_CHARS))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn echoed_input_is_cut_on_a_character_boundary() {
+        assert_eq!(truncated("hello", 5), "hello");
+        assert_eq!(truncated("hello", 4), "hell…");
+        assert_eq!(truncated("ééé", 2), "éé…");
+        assert_eq!(truncated("", 0), "");
+        let long = "ü".repeat(20_000);
+        let e = echo(&long);
+        assert_eq!(e.chars().count(), ECHO_CHARS + 3);
+        assert!(e.starts_with("\"üü") && e.ends_with("…\""), "{e}");
+        assert_eq!(echo("a\"b"), "\"a\\\"b\"");
     }
 }

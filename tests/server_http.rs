@@ -153,7 +153,12 @@ async fn generate_answers_a_bvh_or_the_steps_and_400_for_a_bad_body() {
             Some("audio/wav"),
             b"not a wav file".to_vec(),
         ),
-        ("a short body", "/v1/generate", None, b"RI".to_vec()),
+        (
+            "a short body",
+            "/v1/generate",
+            Some("audio/x-wav"),
+            b"RI".to_vec(),
+        ),
         (
             "bad JSON",
             "/v1/generate",
@@ -192,4 +197,10 @@ async fn generate_answers_a_bvh_or_the_steps_and_400_for_a_bad_body() {
     .await;
     assert_eq!(r.status, 404, "{}", r.text());
     assert_eq!(r.json()["error"], "not_found");
+    // A body that is neither WAV nor JSON (a cross-site form can send text/plain blind).
+    for ctype in [None, Some("text/plain"), Some("application/x-www-form-urlencoded")] {
+        let r = http(a, "POST", "/v1/generate", ctype, &wav).await;
+        assert_eq!(r.status, 415, "{ctype:?}: {}", r.text());
+        assert_eq!(r.json()["error"], "unsupported_media_type");
+    }
 }

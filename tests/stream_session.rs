@@ -9,7 +9,9 @@ use qpgesture::database::default_path;
 use qpgesture::engine::{self, OfflineConfig, Speech};
 use qpgesture::matching::matcher::Controls;
 use qpgesture::models::{default_dir, ModelSet, SessionConfig};
-use qpgesture::stream::{Encoding, FrameFormat, Output, ServedDatabase, Session, StreamSettings};
+use qpgesture::stream::{
+    Encoding, FrameFormat, InputLimits, Output, ServedDatabase, Session, StreamSettings,
+};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -67,6 +69,7 @@ fn settings(rate: u32, encoding: Encoding, channels: usize, frames: FrameFormat)
         max_stream_seconds: 3600.0,
         max_word_lead_seconds: 3600.0,
         expect_words: true,
+        input: InputLimits::default(),
         target: None,
     }
 }
@@ -258,7 +261,7 @@ fn late_words_are_waited_for_then_the_step_goes_ahead_with_a_warning() {
 #[test]
 fn bad_settings_and_bad_audio_are_refused() {
     let Some(served) = served() else { return };
-    for (rate, channels) in [(0, 1), (192_001, 1), (16_000, 0)] {
+    for (rate, channels) in [(0, 1), (1, 1), (7_999, 1), (192_001, 1), (16_000, 0)] {
         let e = Session::new(
             served.clone(),
             settings(rate, Encoding::PcmS16le, channels, FrameFormat::None),

@@ -59,8 +59,11 @@ pub fn init_tracing(verbose: u8) {
         _ => "trace",
     };
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(default));
+    // Colours only for a person at a terminal, not in a log file or a pipe.
+    let colour = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
+        .with_ansi(colour)
         .with_writer(std::io::stderr)
         .with_target(false)
         .try_init();
@@ -86,7 +89,11 @@ pub fn run(cli: Cli, matches: Option<&clap::ArgMatches>) -> crate::Result<ExitCo
 /// Process exit codes by error kind: 2 for bad input, 3 for missing runtime parts, 1 otherwise.
 pub fn exit_code(err: &Error) -> ExitCode {
     match err.kind() {
-        ErrorKind::InvalidInput | ErrorKind::NotFound | ErrorKind::Mismatch => ExitCode::from(2),
+        ErrorKind::InvalidInput
+        | ErrorKind::NotFound
+        | ErrorKind::Mismatch
+        | ErrorKind::TooLarge
+        | ErrorKind::Protocol => ExitCode::from(2),
         ErrorKind::Unavailable => ExitCode::from(3),
         ErrorKind::Io | ErrorKind::Internal | ErrorKind::Exhausted | ErrorKind::TimedOut => {
             ExitCode::from(1)

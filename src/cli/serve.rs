@@ -89,6 +89,22 @@ pub struct ServeArgs {
     /// On SIGTERM, seconds running streams may take to finish.
     #[arg(long, env = "QPGESTURE_SHUTDOWN_GRACE_SECONDS", default_value_t = Limits::default().shutdown_grace.as_secs_f64())]
     pub shutdown_grace_seconds: f64,
+    /// The lowest sample rate a stream or generate request may have, in Hz.
+    #[arg(long, env = "QPGESTURE_MIN_SAMPLE_RATE", default_value_t = Limits::default().input.min_sample_rate)]
+    pub min_sample_rate: u32,
+    /// The most characters of one word.
+    #[arg(long, env = "QPGESTURE_MAX_WORD_CHARS", default_value_t = Limits::default().input.max_word_chars)]
+    pub max_word_chars: usize,
+    /// The most words of one step's text context (words whose centres lie within the text
+    /// radius of the step's).
+    #[arg(long, env = "QPGESTURE_MAX_CONTEXT_WORDS", default_value_t = Limits::default().input.max_context_words)]
+    pub max_context_words: usize,
+    /// Seconds a connection has to send its HTTP/1 request headers or its HTTP/2 preface.
+    #[arg(long, env = "QPGESTURE_HEADER_TIMEOUT_SECONDS", default_value_t = Limits::default().header_timeout.as_secs_f64())]
+    pub header_timeout_seconds: f64,
+    /// Seconds a generate request's body has to arrive.
+    #[arg(long, env = "QPGESTURE_BODY_TIMEOUT_SECONDS", default_value_t = Limits::default().body_timeout.as_secs_f64())]
+    pub body_timeout_seconds: f64,
 }
 
 /// The TOML file: the same settings, all optional.
@@ -118,6 +134,11 @@ struct FileConfig {
     max_word_wait_ms: Option<u64>,
     max_word_lead_seconds: Option<f64>,
     shutdown_grace_seconds: Option<f64>,
+    min_sample_rate: Option<u32>,
+    max_word_chars: Option<usize>,
+    max_context_words: Option<usize>,
+    header_timeout_seconds: Option<f64>,
+    body_timeout_seconds: Option<f64>,
 }
 
 /// `FILE` or `FILE@MODELS_DIR` for database `name`.
@@ -205,7 +226,12 @@ impl ServeArgs {
             word_wait_ms,
             max_word_wait_ms,
             max_word_lead_seconds,
-            shutdown_grace_seconds
+            shutdown_grace_seconds,
+            min_sample_rate,
+            max_word_chars,
+            max_context_words,
+            header_timeout_seconds,
+            body_timeout_seconds
         );
         if self.default_db.is_none() {
             self.default_db = file.default_db.clone();
@@ -270,6 +296,13 @@ impl ServeArgs {
             max_word_wait: Duration::from_millis(self.max_word_wait_ms),
             max_word_lead_seconds: self.max_word_lead_seconds,
             shutdown_grace: seconds("shutdown-grace-seconds", self.shutdown_grace_seconds)?,
+            input: crate::stream::InputLimits {
+                min_sample_rate: self.min_sample_rate.max(1),
+                max_word_chars: self.max_word_chars.max(1),
+                max_context_words: self.max_context_words.max(1),
+            },
+            header_timeout: seconds("header-timeout-seconds", self.header_timeout_seconds)?,
+            body_timeout: seconds("body-timeout-seconds", self.body_timeout_seconds)?,
         };
         Ok(ServerConfig {
             grpc_addr: self.grpc_addr,

@@ -1,5 +1,5 @@
 //! WAV input: 8/16/24/32-bit integer and 32-bit float PCM at any rate and channel count, mixed
-//! down to mono (channel average) and resampled to 16 kHz.
+//! down to mono (channel average) and resampled to 16 kHz. Float samples must be finite.
 
 use super::resample::resample;
 use crate::{Error, Result};
@@ -38,6 +38,21 @@ pub fn read_wav(path: &Path) -> Result<(Vec<f32>, WavInfo)> {
     let info = decode_mono(path, |s| mono.push(s))?;
     let audio = resample(&mono, info.sample_rate, SAMPLE_RATE)?;
     Ok((audio, info))
+}
+
+/// What the header of a WAV file held in memory says (the frame count as its data chunk
+/// declares it), without decoding a sample.
+pub fn wav_bytes_info(name: &Path, bytes: &[u8]) -> Result<WavInfo> {
+    let reader =
+        hound::WavReader::new(std::io::Cursor::new(bytes)).map_err(|e| wav_error(name, e))?;
+    let spec = reader.spec();
+    Ok(WavInfo {
+        sample_rate: spec.sample_rate,
+        channels: spec.channels,
+        bits: spec.bits_per_sample,
+        float: spec.sample_format == hound::SampleFormat::Float,
+        frames: u64::from(reader.duration()),
+    })
 }
 
 /// Reads a WAV file held in memory (`name` labels errors) as 16 kHz mono in [-1, 1].
@@ -96,8 +111,15 @@ fn decode_reader<R: std::io::Read>(
     };
     match (spec.sample_format, spec.bits_per_sample) {
         (hound::SampleFormat::Float, 32) => {
-            for s in reader.samples::<f32>() {
-                push(s.map_err(|e| wav_error(path, e))?);
+            for (i, s) in reader.samples::<f32>().enumerate() {
+                let x = s.map_err(|e| wav_error(path, e))?;
+                if !x.is_finite() {
+                    return Err(Error::invalid(format!(
+                        "{}: sample {i} is {x}, not a finite number",
+                        path.display()
+                    )));
+                }
+                push(x);
             }
         }
         (hound::SampleFormat::Int, bits @ 1..=32) => {

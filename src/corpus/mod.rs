@@ -11,7 +11,7 @@ pub mod synth;
 pub mod usable;
 pub mod words;
 
-pub use audio::{read_wav, read_wav_bytes, WavInfo, SAMPLE_RATE};
+pub use audio::{read_wav, read_wav_bytes, wav_bytes_info, WavInfo, SAMPLE_RATE};
 pub use discover::{discover, Discovery, TakeFiles};
 pub use problem::{Problem, Severity};
 pub use words::{read_words, Word};

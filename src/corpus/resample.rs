@@ -13,7 +13,15 @@ use rubato::{
     Resampler, SincFixedIn, SincInterpolationParameters, SincInterpolationType, WindowFunction,
 };
 
+/// Input samples per block; fewer at rates below 8,192 Hz (see [`block_len`]).
 const CHUNK: usize = 4096;
+
+/// Input samples per block at `from` Hz: [`CHUNK`], or at low rates the largest power of two
+/// at most half a second, so that one block (and the silence [`StreamResampler::finish`] pads
+/// the last one with) never stands for more than about a second of audio, whatever the rate.
+fn block_len(from: u32) -> usize {
+    CHUNK.min((from as usize).next_power_of_two() / 2).max(1)
+}
 
 /// Resamples mono `samples` from `from` Hz to `to` Hz.
 pub fn resample(samples: &[f32], from: u32, to: u32) -> Result<Vec<f32>> {
@@ -30,6 +38,8 @@ pub struct StreamResampler {
     to: u32,
     /// `None` when the rates are equal (a copy).
     inner: Option<Box<SincFixedIn<f32>>>,
+    /// Input samples per block.
+    block: usize,
     /// Input not yet processed, lead-in zeros included.
     pending: Vec<f32>,
     /// Input samples received.
@@ -68,7 +78,13 @@ impl StreamResampler {
                 interpolation: SincInterpolationType::Cubic,
                 window: WindowFunction::BlackmanHarris2,
             };
-            let r = SincFixedIn::<f32>::new(to as f64 / from as f64, 1.0, params, CHUNK, 1)
+            let r = SincFixedIn::<f32>::new(
+                to as f64 / from as f64,
+                1.0,
+                params,
+                block_len(from),
+                1,
+            )
                 .map_err(|e| Error::Internal(format!("resampler: {e}")))?;
             Some(Box::new(r))
         };
@@ -76,6 +92,7 @@ impl StreamResampler {
             from,
             to,
             inner,
+            block: block_len(from),
             pending: vec![0.0; p - 1],
             received: 0,
             skip: q - 1,
@@ -97,7 +114,7 @@ impl StreamResampler {
         }
         self.pending.extend_from_slice(samples);
         let mut out = Vec::new();
-        while self.pending.len() >= CHUNK {
+        while self.pending.len() >= self.block {
             self.process_block(&mut out)?;
         }
         Ok(out)
@@ -111,7 +128,7 @@ impl StreamResampler {
         }
         let wanted = self.wanted();
         while self.given < wanted {
-            self.pending.resize(self.pending.len().max(CHUNK), 0.0);
+            self.pending.resize(self.pending.len().max(self.block), 0.0);
             self.process_block(&mut out)?;
         }
         let extra = (self.given - wanted) as usize;
@@ -125,9 +142,9 @@ impl StreamResampler {
             return Ok(());
         };
         let block = r
-            .process(&[&self.pending[..CHUNK]], None)
+            .process(&[&self.pending[..self.block]], None)
             .map_err(|e| Error::Internal(format!("resampler: {e}")))?;
-        self.pending.drain(..CHUNK);
+        self.pending.drain(..self.block);
         let mut produced: &[f32] = &block[0];
         let dropped = self.skip.min(produced.len());
         produced = &produced[dropped..];
@@ -201,6 +218,22 @@ mod tests {
             out.extend(r.finish().unwrap());
             assert_eq!(out, whole, "{from} Hz");
         }
+    }
+
+    #[test]
+    fn blocks_stand_for_at_most_about_a_second_whatever_the_rate() {
+        assert_eq!(block_len(48_000), CHUNK);
+        assert_eq!(block_len(8_000), CHUNK);
+        assert_eq!(block_len(1), 1);
+        for from in [1, 3, 100, 1000, 4000, 8000, 192_000] {
+            assert!(block_len(from) as f64 / f64::from(from) <= 1.0, "{from} Hz");
+        }
+        // At 1 Hz, one sample is a second: its 16,000 outputs, not an hour of padding.
+        let mut r = StreamResampler::new(1, 16000).unwrap();
+        let mut out = r.push(&[0.5]).unwrap();
+        assert!(out.len() <= 16_000, "{}", out.len());
+        out.extend(r.finish().unwrap());
+        assert_eq!(out.len(), 16_000);
     }
 
     #[test]

@@ -16,6 +16,10 @@ use crate::{Error, Result};
 use std::path::Path;
 use std::sync::Arc;
 
+/// The most samples one run of the model takes in [`StreamingQuantizer::push`]: 10 s at
+/// 16 kHz.
+pub const MAX_RUN_SAMPLES: usize = 160_000;
+
 /// One token: a code id per group.
 pub type Token = Vec<u32>;
 
@@ -160,8 +164,9 @@ pub struct StreamingQuantizer {
 }
 
 impl StreamingQuantizer {
-    /// Add samples; returns the tokens that became complete (possibly none). On an error the
-    /// chunk is not consumed and the stream is as before.
+    /// Add samples; returns the tokens that became complete (possibly none). The model runs on
+    /// at most [`MAX_RUN_SAMPLES`] samples at a time however long the chunk, so what one run
+    /// holds is bounded. On an error the chunk is not consumed and the stream is as before.
     pub fn push(&mut self, chunk: &[f32]) -> Result<Vec<Token>> {
         let (hop, rf) = (
             self.quantizer.params.hop,
@@ -173,17 +178,28 @@ impl StreamingQuantizer {
         if k == 0 {
             return Ok(Vec::new());
         }
-        match self.quantizer.quantize(&self.buffer[..(k - 1) * hop + rf]) {
-            Ok(tokens) => {
-                self.buffer.drain(..k * hop);
-                self.emitted += k as u64;
-                Ok(tokens)
+        // Tokens per run: whole windows within the bound (at least one).
+        let per_run = token_count(MAX_RUN_SAMPLES.max(rf), hop, rf).max(1);
+        let mut tokens = Vec::with_capacity(k);
+        let mut done = 0usize;
+        while done < k {
+            let n = per_run.min(k - done);
+            let start = done * hop;
+            match self
+                .quantizer
+                .quantize(&self.buffer[start..start + (n - 1) * hop + rf])
+            {
+                Ok(t) => tokens.extend(t),
+                Err(e) => {
+                    self.buffer.truncate(old_len);
+                    return Err(e);
+                }
             }
-            Err(e) => {
-                self.buffer.truncate(old_len);
-                Err(e)
-            }
+            done += n;
         }
+        self.buffer.drain(..k * hop);
+        self.emitted += k as u64;
+        Ok(tokens)
     }
 
     /// Tokens given so far.

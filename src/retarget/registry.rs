@@ -70,7 +70,8 @@ impl Rigs {
         }
         self.rigs.get(name).cloned().map(Some).ok_or_else(|| {
             Error::NotFound(format!(
-                "no target rig {name:?} (there are: {})",
+                "no target rig {} (there are: {})",
+                crate::error::echo(name),
                 self.names().join(", ")
             ))
         })

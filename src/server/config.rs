@@ -1,5 +1,6 @@
 //! The server's configuration: addresses, databases, limits.
 
+use crate::stream::InputLimits;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -30,6 +31,13 @@ pub struct Limits {
     /// On SIGTERM, running streams may finish for this long before they are ended
     /// (UNAVAILABLE).
     pub shutdown_grace: Duration,
+    /// The lowest sample rate, the longest word and the most words of a step's context.
+    pub input: InputLimits,
+    /// A connection must send its HTTP/1 request headers (on the HTTP port) or its HTTP/2
+    /// preface (on the gRPC port) within this long, or it is closed.
+    pub header_timeout: Duration,
+    /// A `POST /v1/generate` body must arrive within this long (HTTP 408).
+    pub body_timeout: Duration,
 }
 
 impl Default for Limits {
@@ -46,6 +54,9 @@ impl Default for Limits {
             max_word_wait: Duration::from_secs(5),
             max_word_lead_seconds: 30.0,
             shutdown_grace: Duration::from_secs(10),
+            input: InputLimits::default(),
+            header_timeout: Duration::from_secs(10),
+            body_timeout: Duration::from_secs(60),
         }
     }
 }

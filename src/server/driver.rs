@@ -2,7 +2,9 @@
 //! then audio, words and the end go through the session on the compute pool, and what it gives
 //! goes to the client through a bounded queue. The stream ends on its end marker, an error, an
 //! idle client, a client that leaves (its work is dropped at once), a reader too slow, or the
-//! end of the shutdown grace.
+//! end of the shutdown grace. However it ends, the client learns why: the error that ends a
+//! stream is kept beside the queue (see [`Outlet`]), never dropped into a full one, and the
+//! transports give it after the messages queued before it.
 
 use super::state::{AppState, Phase, StreamPermit};
 use crate::corpus::Word;
@@ -11,10 +13,10 @@ use crate::stream::{
 };
 use crate::{Error, Result};
 use futures::{Stream, StreamExt};
-use std::sync::Arc;
-use std::time::Instant;
-use tokio::sync::mpsc;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 use tokio::sync::mpsc::error::SendTimeoutError;
+use tokio::sync::{mpsc, watch};
 
 /// What a client sends, whatever the transport.
 #[derive(Debug)]
@@ -25,8 +27,7 @@ pub enum Inbound {
     End,
 }
 
-/// What the server sends, whatever the transport. An error ends the stream and is the last
-/// item of its queue.
+/// What the server sends, whatever the transport.
 #[derive(Debug)]
 pub enum Outbound {
     Header(Box<StreamHeader>),
@@ -35,7 +36,96 @@ pub enum Outbound {
     End(Box<SessionEnd>),
 }
 
-pub type OutboundSender = mpsc::Sender<Result<Outbound>>;
+/// The driver's half of a stream's output: a bounded queue of messages and, beside it, the
+/// error that ended the stream, so that a reader too slow for the queue still gets it.
+#[derive(Debug)]
+pub struct Outlet {
+    queue: mpsc::Sender<Outbound>,
+    last: Arc<Mutex<Option<Error>>>,
+    /// Dropped with the outlet: tells the transport that the driver has ended.
+    _ended: watch::Sender<()>,
+}
+
+/// The transport's half: the queued messages, then the stream's error if it ended with one.
+#[derive(Debug)]
+pub struct OutboundReceiver {
+    queue: mpsc::Receiver<Outbound>,
+    last: Arc<Mutex<Option<Error>>>,
+    ended: watch::Receiver<()>,
+}
+
+/// A stream's output with room for `capacity` queued messages.
+pub fn outbound(capacity: usize) -> (Outlet, OutboundReceiver) {
+    let (tx, rx) = mpsc::channel(capacity.max(1));
+    let last = Arc::new(Mutex::new(None));
+    let (ended_tx, ended_rx) = watch::channel(());
+    (
+        Outlet {
+            queue: tx,
+            last: last.clone(),
+            _ended: ended_tx,
+        },
+        OutboundReceiver {
+            queue: rx,
+            last,
+            ended: ended_rx,
+        },
+    )
+}
+
+impl Outlet {
+    /// Keeps the error that ends the stream, for after the queued messages.
+    fn fail(&self, e: Error) {
+        if let Ok(mut last) = self.last.lock() {
+            *last = Some(e);
+        }
+    }
+}
+
+impl OutboundReceiver {
+    /// The next message; after the last one the stream's error, if it ended with one; then
+    /// `None`.
+    pub async fn recv(&mut self) -> Option<Result<Outbound>> {
+        match self.queue.recv().await {
+            Some(o) => Some(Ok(o)),
+            None => self.last.lock().ok().and_then(|mut l| l.take()).map(Err),
+        }
+    }
+
+    /// What tells when the driver has ended (its last message and error are in).
+    pub fn ended(&self) -> DriverEnded {
+        DriverEnded {
+            signal: self.ended.clone(),
+            at: None,
+        }
+    }
+
+    pub fn into_stream(self) -> impl Stream<Item = Result<Outbound>> + Send {
+        futures::stream::unfold(self, |mut r| async move { r.recv().await.map(|m| (m, r)) })
+    }
+}
+
+/// Whether, and since when, a stream's driver has ended.
+#[derive(Debug, Clone)]
+pub struct DriverEnded {
+    signal: watch::Receiver<()>,
+    at: Option<tokio::time::Instant>,
+}
+
+impl DriverEnded {
+    /// Resolves when the driver has ended.
+    pub async fn wait(&mut self) {
+        if self.at.is_none() {
+            while self.signal.changed().await.is_ok() {}
+            self.at = Some(tokio::time::Instant::now());
+        }
+    }
+
+    /// `linger` after the driver ended, if it has (as far as [`DriverEnded::wait`] saw).
+    pub fn deadline(&self, linger: Duration) -> Option<tokio::time::Instant> {
+        self.at.map(|t| t + linger)
+    }
+}
 
 /// The bounds a stream's request is checked against, from the server's limits.
 pub fn request_bounds(state: &AppState) -> RequestBounds {
@@ -46,12 +136,13 @@ pub fn request_bounds(state: &AppState) -> RequestBounds {
         max_chunk_seconds: l.max_chunk_seconds,
         max_stream_seconds: l.max_stream_seconds,
         max_word_lead_seconds: l.max_word_lead_seconds,
+        input: l.input,
     }
 }
 
 /// Runs one stream to its end. `inbound` yields the client's messages (an `Err` for a message
 /// the transport could not decode, which ends the stream with that error).
-pub async fn drive<S>(state: Arc<AppState>, permit: StreamPermit, inbound: S, out: OutboundSender)
+pub async fn drive<S>(state: Arc<AppState>, permit: StreamPermit, inbound: S, out: Outlet)
 where
     S: Stream<Item = Result<Inbound>> + Unpin + Send,
 {
@@ -59,17 +150,14 @@ where
     let result = run(&state, inbound, &out).await;
     if let Err(e) = result {
         state.metrics.error(e.kind());
-        if !out.is_closed() {
+        if !out.queue.is_closed() {
             tracing::debug!("stream ended: {e}");
-            // The client may be gone or stuck; the error is best effort.
-            let _ = out
-                .send_timeout(Err(e), state.limits.slow_reader_timeout)
-                .await;
+            out.fail(e);
         }
     }
 }
 
-async fn run<S>(state: &Arc<AppState>, mut inbound: S, out: &OutboundSender) -> Result<()>
+async fn run<S>(state: &Arc<AppState>, mut inbound: S, out: &Outlet) -> Result<()>
 where
     S: Stream<Item = Result<Inbound>> + Unpin + Send,
 {
@@ -201,7 +289,7 @@ fn to_outbound(state: &AppState, o: Output) -> Outbound {
 async fn next_message<S>(
     state: &AppState,
     inbound: &mut S,
-    out: &OutboundSender,
+    out: &Outlet,
     phase: &mut tokio::sync::watch::Receiver<Phase>,
     deadline: Option<Instant>,
 ) -> Result<Option<Inbound>>
@@ -223,7 +311,7 @@ where
                     state.limits.idle_timeout.as_secs_f64()
                 )))
             }
-            _ = out.closed() => return Err(Error::Unavailable("the client left".into())),
+            _ = out.queue.closed() => return Err(Error::Unavailable("the client left".into())),
             _ = sleep_until(deadline) => return Ok(None),
             _ = sleep_until(grace) => {
                 return Err(Error::Unavailable(
@@ -273,16 +361,17 @@ async fn compute<T: Send + 'static>(
 }
 
 /// Queues one message; a reader that leaves the queue full too long is cut off.
-async fn send(state: &AppState, out: &OutboundSender, message: Outbound) -> Result<()> {
+async fn send(state: &AppState, out: &Outlet, message: Outbound) -> Result<()> {
     match out
-        .send_timeout(Ok(message), state.limits.slow_reader_timeout)
+        .queue
+        .send_timeout(message, state.limits.slow_reader_timeout)
         .await
     {
         Ok(()) => Ok(()),
         Err(SendTimeoutError::Closed(_)) => Err(Error::Unavailable("the client left".into())),
         Err(SendTimeoutError::Timeout(_)) => Err(Error::Exhausted(format!(
             "the client read too slowly: its queue of {} messages stayed full for {} s",
-            out.max_capacity(),
+            out.queue.max_capacity(),
             state.limits.slow_reader_timeout.as_secs_f64()
         ))),
     }

@@ -11,12 +11,22 @@ pub fn grpc_code(kind: ErrorKind) -> tonic::Code {
         ErrorKind::Unavailable => tonic::Code::Unavailable,
         ErrorKind::Exhausted => tonic::Code::ResourceExhausted,
         ErrorKind::TimedOut => tonic::Code::DeadlineExceeded,
+        ErrorKind::TooLarge => tonic::Code::ResourceExhausted,
+        ErrorKind::Protocol => tonic::Code::InvalidArgument,
         ErrorKind::Io | ErrorKind::Internal => tonic::Code::Internal,
     }
 }
 
+/// The most characters of a status message: it travels in the `grpc-message` header, which
+/// standard clients cap at 16 KiB after percent-encoding (up to 12 bytes a character).
+pub const MAX_STATUS_CHARS: usize = 1024;
+
+/// The error as a gRPC status; its message is cut to [`MAX_STATUS_CHARS`] (messages quote
+/// client input cut already, see [`crate::error::echo`]; this is the last guard).
 pub fn grpc_status(err: &Error) -> tonic::Status {
-    tonic::Status::new(grpc_code(err.kind()), err.to_string())
+    let message = err.to_string();
+    let message = crate::error::truncated(&message, MAX_STATUS_CHARS);
+    tonic::Status::new(grpc_code(err.kind()), message.into_owned())
 }
 
 pub fn http_status(kind: ErrorKind) -> axum::http::StatusCode {
@@ -28,6 +38,8 @@ pub fn http_status(kind: ErrorKind) -> axum::http::StatusCode {
         ErrorKind::Unavailable => StatusCode::SERVICE_UNAVAILABLE,
         ErrorKind::Exhausted => StatusCode::TOO_MANY_REQUESTS,
         ErrorKind::TimedOut => StatusCode::REQUEST_TIMEOUT,
+        ErrorKind::TooLarge => StatusCode::PAYLOAD_TOO_LARGE,
+        ErrorKind::Protocol => StatusCode::BAD_REQUEST,
         ErrorKind::Io | ErrorKind::Internal => StatusCode::INTERNAL_SERVER_ERROR,
     }
 }
@@ -35,8 +47,10 @@ pub fn http_status(kind: ErrorKind) -> axum::http::StatusCode {
 /// WebSocket close codes (RFC 6455 §7.4 and the registered 1013 "try again later").
 pub fn ws_close_code(kind: ErrorKind) -> u16 {
     match kind {
-        // 1007: invalid data; 1008: policy violation.
+        // 1002: protocol error; 1007: invalid data; 1008: policy violation; 1009: too big.
+        ErrorKind::Protocol => 1002,
         ErrorKind::InvalidInput | ErrorKind::Mismatch => 1007,
+        ErrorKind::TooLarge => 1009,
         ErrorKind::NotFound => 1008,
         ErrorKind::Unavailable | ErrorKind::Exhausted => 1013,
         ErrorKind::TimedOut => 1008,
@@ -53,6 +67,8 @@ pub fn kind_name(kind: ErrorKind) -> &'static str {
         ErrorKind::Unavailable => "unavailable",
         ErrorKind::Exhausted => "exhausted",
         ErrorKind::TimedOut => "timed_out",
+        ErrorKind::TooLarge => "too_large",
+        ErrorKind::Protocol => "protocol",
         ErrorKind::Io => "io",
         ErrorKind::Internal => "internal",
     }

@@ -2,11 +2,12 @@
 //! compute pool, with a stream's admission and limits.
 
 use super::state::AppState;
-use crate::corpus::{read_wav_bytes, Word};
+use crate::corpus::{read_wav_bytes, wav_bytes_info, Word};
 use crate::engine::{self, OfflineConfig, Speech, StepRecord};
 use crate::motion::bvh;
 use crate::retarget::{OutputKind, Retargeter, TargetMotion};
-use crate::stream::{format_frames, ControlsRequest, FrameFormat, JointInfo};
+use crate::stream::limits::check_words;
+use crate::stream::{format_frames, ControlsRequest, FrameFormat, InputLimits, JointInfo};
 use crate::{Error, ErrorKind, Result};
 use std::path::Path;
 use std::sync::Arc;
@@ -47,12 +48,15 @@ pub async fn generate(
     let permit = state.admit(transport)?;
     let result = match (state.database(&job.database), state.rigs.get(&job.target)) {
         (Ok(served), Ok(rig)) => {
-            let max_seconds = state.limits.max_stream_seconds;
+            let bounds = AudioBounds {
+                max_seconds: state.limits.max_stream_seconds,
+                input: state.limits.input,
+            };
             state
                 .pool
                 .run(move || -> Result<GenerateResult> {
                     let _permit = permit;
-                    run(&served, rig, job, max_seconds)
+                    run(&served, rig, job, bounds)
                 })
                 .await?
         }
@@ -64,30 +68,51 @@ pub async fn generate(
     result
 }
 
+/// What a request's audio and words are checked against.
+#[derive(Debug, Clone, Copy)]
+struct AudioBounds {
+    max_seconds: f64,
+    input: InputLimits,
+}
+
+/// Refuses, from the WAV header alone and before any sample is resampled, a rate below the
+/// minimum and more audio than a stream may have; then reads the audio at 16 kHz.
+fn read_audio(wav: &[u8], bounds: AudioBounds) -> Result<(Vec<f32>, f64)> {
+    let name = Path::new("request body");
+    let declared = wav_bytes_info(name, wav).map_err(body_error)?;
+    bounds
+        .input
+        .check_sample_rate(declared.sample_rate, crate::stream::MAX_SAMPLE_RATE)
+        .map_err(|e| e.context("the WAV"))?;
+    let max = bounds.max_seconds;
+    if declared.duration() > max {
+        return Err(Error::invalid(format!(
+            "{:.1} s of audio: at most {max} s",
+            declared.duration()
+        )));
+    }
+    let (samples, info) = read_wav_bytes(name, wav).map_err(body_error)?;
+    Ok((samples, info.duration()))
+}
+
 fn run(
     served: &crate::stream::ServedDatabase,
     rig: Option<Arc<crate::retarget::Rig>>,
     job: GenerateJob,
-    max_seconds: f64,
+    bounds: AudioBounds,
 ) -> Result<GenerateResult> {
     if rig.is_some() && job.frames == FrameFormat::Matrices {
         return Err(Error::invalid(
             "a target rig needs quaternion frames (or none): matrices are the database's 135 motion features",
         ));
     }
-    let (samples, info) =
-        read_wav_bytes(Path::new("request body"), &job.wav).map_err(body_error)?;
-    if info.duration() > max_seconds {
-        return Err(Error::invalid(format!(
-            "{:.1} s of audio: at most {max_seconds} s",
-            info.duration()
-        )));
-    }
+    check_words(&job.words, bounds.input, served.plan.text_radius())?;
+    let (samples, seconds) = read_audio(&job.wav, bounds)?;
     let db = served.database();
     let controls = job.controls.to_controls(job.seed, &db.header().joints)?;
     let speech = Speech {
         samples,
-        seconds: info.duration(),
+        seconds,
         words: job.words,
     };
     let config = OfflineConfig {

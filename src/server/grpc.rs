@@ -9,7 +9,6 @@ use super::state::AppState;
 use futures::{Stream, StreamExt};
 use std::pin::Pin;
 use std::sync::Arc;
-use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Request, Response, Status, Streaming};
 
 #[derive(Debug, Clone)]
@@ -41,14 +40,14 @@ impl pb::gesture_service_server::GestureService for GrpcService {
             Ok(m) => convert::inbound(m),
             Err(status) => Err(status_error(status)),
         });
-        let (tx, rx) = tokio::sync::mpsc::channel(self.state.limits.output_queue.max(1));
+        let (tx, rx) = driver::outbound(self.state.limits.output_queue);
         tokio::spawn(driver::drive(
             self.state.clone(),
             permit,
             Box::pin(inbound),
             tx,
         ));
-        let out = ReceiverStream::new(rx).map(|item: crate::Result<Outbound>| match item {
+        let out = rx.into_stream().map(|item: crate::Result<Outbound>| match item {
             Ok(o) => Ok(convert::outbound(o)),
             Err(e) => Err(grpc_status(&e)),
         });

@@ -8,29 +8,28 @@ use super::state::AppState;
 use super::ws::messages::{self, ControlsJson, EnumValue, StepJson, WordJson};
 use crate::retarget::OutputKind;
 use crate::{Error, Result};
-use axum::body::Bytes;
-use axum::extract::rejection::{BytesRejection, QueryRejection};
-use axum::extract::{DefaultBodyLimit, Query, State};
+use axum::body::Body;
+use axum::extract::rejection::QueryRejection;
+use axum::extract::{Query, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
 use serde::{Deserialize, Serialize};
+use futures::StreamExt;
 use serde_json::json;
 use std::sync::Arc;
+use std::time::Duration;
 
 pub fn router(state: Arc<AppState>) -> Router {
-    let body_limit = state.limits.max_message_bytes;
     Router::new()
         .route("/healthz", get(healthz))
         .route("/readyz", get(readyz))
         .route("/metrics", get(metrics))
         .route("/v1/info", get(info))
         .route("/v1/stream", get(super::ws::stream))
-        .route(
-            "/v1/generate",
-            post(generate_handler).layer(DefaultBodyLimit::max(body_limit)),
-        )
+        // The handler reads the body itself, against the size limit and the body timeout.
+        .route("/v1/generate", post(generate_handler))
         .merge(super::page::routes())
         .with_state(state)
 }
@@ -103,6 +102,11 @@ async fn info(State(state): State<Arc<AppState>>) -> impl IntoResponse {
             "maxWordWaitMs": l.max_word_wait.as_millis() as u64,
             "maxWordLeadSeconds": l.max_word_lead_seconds,
             "shutdownGraceSeconds": l.shutdown_grace.as_secs_f64(),
+            "minSampleRate": l.input.min_sample_rate,
+            "maxWordChars": l.input.max_word_chars,
+            "maxContextWords": l.input.max_context_words,
+            "headerTimeoutSeconds": l.header_timeout.as_secs_f64(),
+            "bodyTimeoutSeconds": l.body_timeout.as_secs_f64(),
         },
         "activeStreams": state.active_streams(),
         "ready": state.is_ready(),
@@ -151,7 +155,7 @@ struct GenerateJsonResponse {
 }
 
 /// A whole utterance at once. The body is either
-/// - a WAV file (any content type but JSON, such as `audio/wav`), with the query parameters
+/// - a WAV file (`audio/wav`, `audio/x-wav` or `audio/wave`), with the query parameters
 ///   `database`, `seed`, `frameFormat` and `target` (no words: a WAV body gives audio-only
 ///   matching), or
 /// - `application/json`: `{"wav": BASE64, "words": [{"text","start","end"}], "database",
@@ -162,34 +166,101 @@ struct GenerateJsonResponse {
 /// `npz` (target `smplx`) as AMASS-style arrays, all on the target rig when one is named;
 /// `?format=json` answers `{"database", "fps", "frames", "steps": [...]}` (and with a target
 /// `"target"` and `"joints"`), the steps as the WebSocket's step messages (with frames when
-/// `frameFormat` asks). The body may be at most the message-size limit.
+/// `frameFormat` asks). The body may be at most the message-size limit (else 413) and must
+/// arrive within the body timeout (else 408); another content type gets 415.
 async fn generate_handler(
     State(state): State<Arc<AppState>>,
     query: std::result::Result<Query<GenerateQuery>, QueryRejection>,
     headers: HeaderMap,
-    body: std::result::Result<Bytes, BytesRejection>,
+    body: Body,
 ) -> Response {
-    match generate_response(&state, query, &headers, body).await {
+    let Some(kind) = body_kind(&headers) else {
+        let body = json!({
+            "error": "unsupported_media_type",
+            "message": "the body must be a WAV file (content type audio/wav, audio/x-wav or \
+                        audio/wave) or JSON (application/json)",
+        });
+        return (StatusCode::UNSUPPORTED_MEDIA_TYPE, Json(body)).into_response();
+    };
+    match generate_response(&state, query, kind, &headers, body).await {
         Ok(r) => r,
         Err(e) => error_response(&e),
     }
 }
 
+/// What a `POST /v1/generate` body is, by its content type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum BodyKind {
+    Wav,
+    Json,
+}
+
+fn body_kind(headers: &HeaderMap) -> Option<BodyKind> {
+    let media = headers
+        .get(header::CONTENT_TYPE)?
+        .to_str()
+        .ok()?
+        .split(';')
+        .next()?
+        .trim()
+        .to_ascii_lowercase();
+    match media.as_str() {
+        "audio/wav" | "audio/x-wav" | "audio/wave" | "audio/vnd.wave" => Some(BodyKind::Wav),
+        "application/json" => Some(BodyKind::Json),
+        _ => None,
+    }
+}
+
+/// The whole body: at most `limit` bytes (a longer one, declared or sent, is refused before
+/// the rest is read), within `timeout`.
+async fn read_body(
+    headers: &HeaderMap,
+    body: Body,
+    limit: usize,
+    timeout: Duration,
+) -> Result<Vec<u8>> {
+    let too_large = |n: &dyn std::fmt::Display| {
+        Error::TooLarge(format!("a body of {n} bytes: at most {limit}"))
+    };
+    let declared = headers
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.trim().parse::<u64>().ok());
+    if let Some(n) = declared.filter(|&n| n > limit as u64) {
+        return Err(too_large(&n));
+    }
+    let read = async {
+        let mut stream = body.into_data_stream();
+        let mut out = Vec::with_capacity(declared.unwrap_or(0) as usize);
+        while let Some(chunk) = stream.next().await {
+            let chunk =
+                chunk.map_err(|e| Error::invalid(format!("the body could not be read: {e}")))?;
+            if out.len() + chunk.len() > limit {
+                return Err(too_large(&format!("more than {limit}")));
+            }
+            out.extend_from_slice(&chunk);
+        }
+        Ok(out)
+    };
+    tokio::time::timeout(timeout, read).await.map_err(|_| {
+        Error::TimedOut(format!(
+            "the body did not arrive within {} s",
+            timeout.as_secs_f64()
+        ))
+    })?
+}
+
 async fn generate_response(
     state: &Arc<AppState>,
     query: std::result::Result<Query<GenerateQuery>, QueryRejection>,
+    kind: BodyKind,
     headers: &HeaderMap,
-    body: std::result::Result<Bytes, BytesRejection>,
+    body: Body,
 ) -> Result<Response> {
     let Query(query) =
         query.map_err(|e| Error::invalid(format!("the query: {}", e.body_text())))?;
-    let body = body.map_err(|e| {
-        Error::invalid(format!(
-            "the body (at most {} bytes): {}",
-            state.limits.max_message_bytes,
-            e.body_text()
-        ))
-    })?;
+    let l = &state.limits;
+    let body = read_body(headers, body, l.max_message_bytes, l.body_timeout).await?;
     let file = match query.format.as_deref() {
         None | Some("bvh") => Some(OutputKind::Bvh),
         Some("glb") => Some(OutputKind::Glb),
@@ -197,11 +268,12 @@ async fn generate_response(
         Some("json") => None,
         Some(other) => {
             return Err(Error::invalid(format!(
-                "format {other:?}: bvh, glb, npz or json"
+                "format {}: bvh, glb, npz or json",
+                crate::error::echo(other)
             )))
         }
     };
-    let job = if is_json(headers) {
+    let job = if kind == BodyKind::Json {
         if query.database.is_some()
             || query.seed.is_some()
             || query.frame_format.is_some()
@@ -231,7 +303,7 @@ async fn generate_response(
         let frames = query.frame_format.map(EnumValue::Name);
         GenerateJob {
             database: query.database.unwrap_or_default(),
-            wav: body.to_vec(),
+            wav: body,
             words: Vec::new(),
             seed: query.seed.unwrap_or(0),
             controls: convert::controls(None),
@@ -267,14 +339,6 @@ async fn generate_response(
         steps,
     })
     .into_response())
-}
-
-fn is_json(headers: &HeaderMap) -> bool {
-    headers
-        .get(header::CONTENT_TYPE)
-        .and_then(|v| v.to_str().ok())
-        .and_then(|v| v.split(';').next())
-        .is_some_and(|v| v.trim().eq_ignore_ascii_case("application/json"))
 }
 
 /// Base64 as proto3 JSON allows it: the standard or URL-safe alphabet, padded or not.

@@ -2,6 +2,7 @@
 //! session core.
 //!
 //! - [`config`]: addresses, databases, limits.
+//! - [`conn`]: connection deadlines (HTTP/1 headers, the HTTP/2 preface).
 //! - [`state`]: what handlers share; admission of streams; the server's phase.
 //! - [`pool`]: the compute workers.
 //! - [`driver`]: one stream's life, for every transport.
@@ -12,6 +13,7 @@
 //! - [`page`]: the browser page at `/`, compiled in.
 
 pub mod config;
+pub mod conn;
 pub mod convert;
 pub mod driver;
 pub mod errors;

@@ -2,6 +2,7 @@
 //! gracefully on SIGTERM or Ctrl-C.
 
 use super::config::ServerConfig;
+use super::conn::{HandshakeDeadline, HTTP2_OPENING_BYTES};
 use super::grpc::GrpcService;
 use super::metrics::Metrics;
 use super::pool::ComputePool;
@@ -13,6 +14,7 @@ use crate::models::{ModelSet, SessionConfig};
 use crate::retarget::{Retargeter, Rigs};
 use crate::stream::ServedDatabase;
 use crate::{Error, Result};
+use futures::StreamExt;
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::sync::Arc;
@@ -48,18 +50,23 @@ pub async fn serve(config: ServerConfig) -> Result<()> {
     let stopped = |mut rx: tokio::sync::watch::Receiver<bool>| async move {
         let _ = rx.wait_for(|s| *s).await;
     };
+    let header_timeout = state.limits.header_timeout;
+    let incoming = tokio_stream::wrappers::TcpListenerStream::new(grpc_listener).map(move |c| {
+        c.map(|s| HandshakeDeadline::new(s, HTTP2_OPENING_BYTES, header_timeout))
+    });
     let grpc = tonic::transport::Server::builder()
         .add_service(health_service)
         .add_service(reflection)
         .add_service(gestures)
-        .serve_with_incoming_shutdown(
-            tokio_stream::wrappers::TcpListenerStream::new(grpc_listener),
-            stopped(stop_rx.clone()),
-        );
-    let http = axum::serve(http_listener, super::http::router(state.clone()))
-        .with_graceful_shutdown(stopped(stop_rx.clone()));
+        .serve_with_incoming_shutdown(incoming, stopped(stop_rx.clone()));
+    let http = super::conn::serve_http(
+        http_listener,
+        super::http::router(state.clone()),
+        state.clone(),
+        stopped(stop_rx.clone()),
+    );
     let grpc = tokio::spawn(grpc);
-    let http = tokio::spawn(async move { http.await });
+    let http = tokio::spawn(http);
 
     warm(&state).await?;
     state.set_ready(true);
@@ -100,7 +107,7 @@ pub async fn serve(config: ServerConfig) -> Result<()> {
     let http = http
         .await
         .map_err(|e| Error::Internal(format!("HTTP task: {e}")))?;
-    http.map_err(|e| Error::io("HTTP server", e))?;
+    http?;
     tracing::info!("stopped");
     Ok(())
 }

@@ -75,7 +75,8 @@ impl AppState {
         self.databases.get(name).cloned().ok_or_else(|| {
             let names: Vec<&str> = self.databases.keys().map(String::as_str).collect();
             Error::NotFound(format!(
-                "no database {name:?} (this server has: {})",
+                "no database {} (this server has: {})",
+                crate::error::echo(name),
                 names.join(", ")
             ))
         })

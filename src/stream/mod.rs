@@ -1,6 +1,7 @@
 //! The streaming session: the step engine fed chunk by chunk, with the bounded
 //! word wait, for any front end.
 //!
+//! - [`limits`]: bounds on what a client sends.
 //! - [`pcm`]: audio bytes to samples.
 //! - [`request`]: a stream's configuration as a client states it.
 //! - [`served`]: a database loaded for serving.
@@ -8,6 +9,7 @@
 
 pub mod format;
 pub mod header;
+pub mod limits;
 pub mod pcm;
 pub mod request;
 pub mod served;
@@ -15,6 +17,7 @@ pub mod session;
 
 pub use format::format_frames;
 pub use header::{JointInfo, StreamHeader};
+pub use limits::{InputLimits, WordBudget};
 pub use pcm::Encoding;
 pub use request::{ControlsRequest, HeightRequest, RequestBounds, StreamRequest};
 pub use served::ServedDatabase;

@@ -1,6 +1,7 @@
 //! A stream's configuration as a client states it, before it is checked against the server's
 //! limits and the chosen database. Each front end fills it from its own wire format.
 
+use super::limits::InputLimits;
 use super::pcm::Encoding;
 use super::session::{FrameFormat, StreamSettings};
 use crate::matching::matcher::{
@@ -8,6 +9,7 @@ use crate::matching::matcher::{
     DEFAULT_FREQUENCY_WEIGHT,
 };
 use crate::retarget::Rigs;
+use crate::error::echo;
 use crate::{Error, Result};
 use std::time::Duration;
 
@@ -96,7 +98,8 @@ pub fn height_constraint(
         .position(|j| j.eq_ignore_ascii_case(name.trim()))
         .ok_or_else(|| {
             Error::invalid(format!(
-                "height constraint on joint {name:?}, which the database does not have (it has {})",
+                "height constraint on joint {}, which the database does not have (it has {})",
+                echo(name),
                 joints.join(", ")
             ))
         })?;
@@ -141,6 +144,7 @@ pub struct RequestBounds {
     pub max_chunk_seconds: f64,
     pub max_stream_seconds: f64,
     pub max_word_lead_seconds: f64,
+    pub input: InputLimits,
 }
 
 impl StreamRequest {
@@ -181,6 +185,7 @@ impl StreamRequest {
             max_word_lead_seconds: bounds.max_word_lead_seconds,
             expect_words: !self.without_words,
             target: rigs.get(&self.target)?,
+            input: bounds.input,
         };
         settings.check()?;
         Ok(settings)

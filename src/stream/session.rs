@@ -9,6 +9,7 @@
 //! it has, and the output says so.
 
 use super::format::format_frames;
+use super::limits::{InputLimits, WordBudget};
 use super::pcm::{decode, Encoding};
 use super::served::ServedDatabase;
 use crate::audio_features::MelStream;
@@ -20,6 +21,7 @@ use crate::engine::{
 use crate::matching::matcher::{AudioMetric, Controls};
 use crate::models::StreamingQuantizer;
 use crate::retarget::{Retargeter, Rig};
+use crate::error::echo;
 use crate::{Error, Result};
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -64,17 +66,15 @@ pub struct StreamSettings {
     pub expect_words: bool,
     /// The rig frames are retargeted to; `None` for the database's own skeleton.
     pub target: Option<Arc<Rig>>,
+    /// The lowest sample rate, the longest word, the most words in a context.
+    pub input: InputLimits,
 }
 
 impl StreamSettings {
     /// Refuses settings no stream can run with.
     pub fn check(&self) -> Result<()> {
-        if self.sample_rate == 0 || self.sample_rate > MAX_SAMPLE_RATE {
-            return Err(Error::invalid(format!(
-                "sample rate {} Hz: must be 1 to {MAX_SAMPLE_RATE} Hz",
-                self.sample_rate
-            )));
-        }
+        self.input
+            .check_sample_rate(self.sample_rate, MAX_SAMPLE_RATE)?;
         if self.channels == 0 || self.channels > MAX_CHANNELS {
             return Err(Error::invalid(format!(
                 "{} channels: must be 1 to {MAX_CHANNELS}",
@@ -173,6 +173,8 @@ pub struct Session {
     /// Retargets quaternion frames to the stream's target rig.
     retarget: Option<Retargeter>,
     embedder: ContextEmbedder,
+    /// Refuses words too long or too dense for a context.
+    words: WordBudget,
     /// Steps before this one had their settled contexts handed out by `contexts_to_embed`.
     contexts_handed_until: u64,
     /// Source-rate samples received.
@@ -235,6 +237,7 @@ impl Session {
             resampler: StreamResampler::new(settings.sample_rate, SAMPLE_RATE)?,
             quantizer: served.models.audio.stream(),
             embedder: ContextEmbedder::new(served.models.text.clone()),
+            words: WordBudget::new(settings.input, served.plan.text_radius()),
             contexts_handed_until: 0,
             mel,
             planner,
@@ -368,29 +371,34 @@ impl Session {
         self.check_open()?;
         if !(word.start.is_finite() && word.end.is_finite()) || word.start < 0.0 {
             return Err(Error::invalid(format!(
-                "word {:?}: start and end must be finite seconds ≥ 0",
-                word.text
+                "word {}: start and end must be finite seconds ≥ 0",
+                echo(&word.text)
             )));
         }
         if word.start < self.last_word_start {
             return Err(Error::invalid(format!(
-                "word {:?} starts at {} s, before the previous word ({} s): words must come in order of start",
-                word.text, word.start, self.last_word_start
+                "word {} starts at {} s, before the previous word ({} s): words must come in order of start",
+                echo(&word.text), word.start, self.last_word_start
             )));
         }
-        let lead = word.start - self.audio_seconds();
+        let lead = word.end - self.audio_seconds();
         if lead > self.settings.max_word_lead_seconds {
             return Err(Error::invalid(format!(
-                "word {:?} starts at {} s, {lead:.1} s past the audio received (at most {} s ahead)",
-                word.text, word.start, self.settings.max_word_lead_seconds
+                "word {} ends at {} s, {lead:.1} s past the audio received (at most {} s ahead)",
+                echo(&word.text),
+                word.end,
+                self.settings.max_word_lead_seconds
             )));
         }
         if word.end < word.start {
             return Err(Error::invalid(format!(
-                "word {:?} ends at {} s, before it starts at {} s",
-                word.text, word.end, word.start
+                "word {} ends at {} s, before it starts at {} s",
+                echo(&word.text),
+                word.end,
+                word.start
             )));
         }
+        self.words.admit(&word)?;
         self.last_word_start = word.start;
         self.stats.words += 1;
         let mut out = Vec::new();
@@ -400,8 +408,8 @@ impl Session {
             out.push(Output::Warning {
                 code: "word_dropped",
                 message: format!(
-                    "word {:?} at {start} s arrived after the steps it belongs to were matched",
-                    word.text
+                    "word {} at {start} s arrived after the steps it belongs to were matched",
+                    echo(&word.text)
                 ),
             });
         } else {

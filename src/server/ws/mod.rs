@@ -6,8 +6,8 @@
 //! `{"type":"word","text":..,"start":..,"end":..}`, then `{"type":"end"}`. The server sends text
 //! frames `{"type":"header"|"step"|"warning"|"end", ...}` mirroring `StreamResponse`, and closes
 //! with 1000 after the end; on an error it sends `{"type":"error","code":KIND,"message":..}` and
-//! closes with the kind's close code (`errors::ws_close_code`). A full server answers the
-//! upgrade with HTTP 429.
+//! closes with the kind's close code (`errors::ws_close_code`) and `KIND: message` as the reason.
+//! A full server answers the upgrade with HTTP 429.
 
 pub mod messages;
 
@@ -23,7 +23,6 @@ use futures::{SinkExt, StreamExt};
 use messages::ServerMessage;
 use std::sync::Arc;
 use std::time::Duration;
-use tokio::sync::mpsc;
 
 /// After its close frame, how long the server reads (and drops) what the client still sends
 /// while it waits for the client's close frame: closing a socket with unread data resets the
@@ -46,15 +45,16 @@ pub async fn stream(ws: WebSocketUpgrade, State(state): State<Arc<AppState>>) ->
 
 async fn serve(state: Arc<AppState>, permit: StreamPermit, socket: WebSocket) {
     let (mut sink, mut source) = socket.split();
-    let (tx, rx) = mpsc::channel(state.limits.output_queue.max(1));
+    let (tx, rx) = driver::outbound(state.limits.output_queue);
     let limit = state.limits.max_message_bytes;
     let inbound = Box::pin(
         (&mut source).filter_map(move |m| std::future::ready(inbound(m, limit).transpose())),
     );
-    let timeout = state.limits.slow_reader_timeout;
+    // After the driver ended, what is queued and the close frame have this long to go out.
+    let linger = state.limits.idle_timeout;
     tokio::join!(
         driver::drive(state.clone(), permit, inbound, tx),
-        write(&mut sink, rx, timeout)
+        write(&mut sink, rx, linger)
     );
     let _ = tokio::time::timeout(CLOSE_WAIT, async {
         loop {
@@ -83,27 +83,55 @@ fn inbound(m: std::result::Result<Message, axum::Error>, limit: usize) -> Result
     }
 }
 
-/// axum does not export tungstenite's error type; its capacity error, the one a client can
-/// fix, is known by its text.
+/// A read error as the core's error, so that it closes with its code: an oversized message
+/// 1009, text that is not UTF-8 1007, a frame that breaks the protocol 1002 (not 1013 "try
+/// again later": retrying would not help). axum does not export tungstenite's error type; its
+/// errors are known by their text.
 fn read_error(e: axum::Error, limit: usize) -> Error {
     let text = e.to_string();
-    if text.contains("Space limit exceeded") {
-        Error::invalid(format!(
+    if text.contains("Space limit exceeded") || text.contains("Message too long") {
+        Error::TooLarge(format!(
             "a message over the limit of {limit} bytes ({text})"
         ))
+    } else if text.contains("UTF-8 encoding error") {
+        Error::invalid(format!("a text frame that is not UTF-8 ({text})"))
+    } else if text.contains("Connection reset without closing handshake") {
+        Error::Unavailable("the client left without closing".into())
+    } else if text.contains("WebSocket protocol error") || text.contains("Attack attempt") {
+        Error::Protocol(format!("the client broke the WebSocket protocol: {text}"))
     } else {
         Error::Unavailable(format!("the WebSocket connection failed: {text}"))
     }
 }
 
-/// Sends the driver's messages as text frames, then the close frame. A client that does not
-/// take a frame within `timeout` is dropped.
+/// The longest close reason RFC 6455 allows, in bytes.
+const MAX_CLOSE_REASON: usize = 123;
+
+/// `kind: message`, cut on a character boundary to fit a close frame.
+fn close_reason(e: &Error) -> String {
+    let mut reason = format!("{}: {e}", kind_name(e.kind()));
+    if reason.len() > MAX_CLOSE_REASON {
+        let mut end = MAX_CLOSE_REASON - '…'.len_utf8();
+        while !reason.is_char_boundary(end) {
+            end -= 1;
+        }
+        reason.truncate(end);
+        reason.push('…');
+    }
+    reason
+}
+
+/// Sends the driver's messages as text frames, then the close frame: 1000 after the end, the
+/// error's code and reason after an error. While the driver runs a frame may take as long as
+/// it takes (the driver cuts off a reader too slow for its queue); once it has ended, the rest
+/// and the close frame have `linger` to go out.
 async fn write(
     sink: &mut futures::stream::SplitSink<WebSocket, Message>,
-    mut rx: mpsc::Receiver<Result<Outbound>>,
-    timeout: Duration,
+    mut rx: driver::OutboundReceiver,
+    linger: Duration,
 ) {
-    let mut close = (1000, "end");
+    let mut ended = rx.ended();
+    let mut close = (1000, "end".to_string());
     while let Some(item) = rx.recv().await {
         let (message, last) = match item {
             Ok(o) => {
@@ -112,7 +140,7 @@ async fn write(
                 (m, last)
             }
             Err(e) => {
-                close = (ws_close_code(e.kind()), kind_name(e.kind()));
+                close = (ws_close_code(e.kind()), close_reason(&e));
                 (Some(ServerMessage::error(&e)), true)
             }
         };
@@ -121,11 +149,11 @@ async fn write(
             Ok(t) => t,
             Err(e) => {
                 tracing::error!("a server message as JSON: {e}");
-                close = (1011, "internal");
+                close = (1011, "internal".to_string());
                 break;
             }
         };
-        if !send(sink, Message::Text(text.into()), timeout).await {
+        if !send(sink, Message::Text(text.into()), &mut ended, linger).await {
             return;
         }
         if last {
@@ -138,16 +166,30 @@ async fn write(
         code,
         reason: reason.into(),
     };
-    send(sink, Message::Close(Some(frame)), timeout).await;
+    ended.wait().await;
+    send(sink, Message::Close(Some(frame)), &mut ended, linger).await;
 }
 
+/// Sends one frame: unbounded while the driver runs, then until `linger` after it ended.
 async fn send(
     sink: &mut futures::stream::SplitSink<WebSocket, Message>,
     m: Message,
-    timeout: Duration,
+    ended: &mut driver::DriverEnded,
+    linger: Duration,
 ) -> bool {
+    let send = sink.send(m);
+    tokio::pin!(send);
+    if ended.deadline(linger).is_none() {
+        tokio::select! {
+            r = &mut send => return r.is_ok(),
+            () = ended.wait() => {}
+        }
+    }
+    let Some(deadline) = ended.deadline(linger) else {
+        return false;
+    };
     matches!(
-        tokio::time::timeout(timeout, sink.send(m)).await,
+        tokio::time::timeout_at(deadline, send).await,
         Ok(Ok(()))
     )
 }

@@ -20,7 +20,9 @@ impl EnumValue {
         match self {
             EnumValue::Number(n) => Ok(*n),
             EnumValue::Name(s) => {
-                from_name(s).ok_or_else(|| Error::invalid(format!("unknown {what} {s:?}")))
+                from_name(s).ok_or_else(|| {
+                    Error::invalid(format!("unknown {what} {}", crate::error::echo(s)))
+                })
             }
         }
     }
@@ -56,7 +58,9 @@ pub fn uint64<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<u64, D::Er
         Ok(U64::Text(s)) => s
             .trim()
             .parse()
-            .map_err(|_| D::Error::custom(format!("{s:?} is not a uint64"))),
+            .map_err(|_| {
+                D::Error::custom(format!("{} is not a uint64", crate::error::echo(&s)))
+            }),
         Err(_) => Err(D::Error::custom(
             "expected a uint64 as a number or a decimal string",
         )),
@@ -233,7 +237,8 @@ pub fn client_text(text: &str) -> Result<pb::StreamRequest> {
         }
         other => {
             return Err(Error::invalid(format!(
-                "unknown message type {other:?}: a client sends config, word or end"
+                "unknown message type {}: a client sends config, word or end",
+                crate::error::echo(other)
             )))
         }
     };
