@@ -198,7 +198,11 @@ async fn generate_answers_a_bvh_or_the_steps_and_400_for_a_bad_body() {
     assert_eq!(r.status, 404, "{}", r.text());
     assert_eq!(r.json()["error"], "not_found");
     // A body that is neither WAV nor JSON (a cross-site form can send text/plain blind).
-    for ctype in [None, Some("text/plain"), Some("application/x-www-form-urlencoded")] {
+    for ctype in [
+        None,
+        Some("text/plain"),
+        Some("application/x-www-form-urlencoded"),
+    ] {
         let r = http(a, "POST", "/v1/generate", ctype, &wav).await;
         assert_eq!(r.status, 415, "{ctype:?}: {}", r.text());
         assert_eq!(r.json()["error"], "unsupported_media_type");

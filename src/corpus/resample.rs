@@ -78,14 +78,9 @@ impl StreamResampler {
                 interpolation: SincInterpolationType::Cubic,
                 window: WindowFunction::BlackmanHarris2,
             };
-            let r = SincFixedIn::<f32>::new(
-                to as f64 / from as f64,
-                1.0,
-                params,
-                block_len(from),
-                1,
-            )
-                .map_err(|e| Error::Internal(format!("resampler: {e}")))?;
+            let r =
+                SincFixedIn::<f32>::new(to as f64 / from as f64, 1.0, params, block_len(from), 1)
+                    .map_err(|e| Error::Internal(format!("resampler: {e}")))?;
             Some(Box::new(r))
         };
         Ok(StreamResampler {

@@ -47,10 +47,12 @@ impl pb::gesture_service_server::GestureService for GrpcService {
             Box::pin(inbound),
             tx,
         ));
-        let out = rx.into_stream().map(|item: crate::Result<Outbound>| match item {
-            Ok(o) => Ok(convert::outbound(o)),
-            Err(e) => Err(grpc_status(&e)),
-        });
+        let out = rx
+            .into_stream()
+            .map(|item: crate::Result<Outbound>| match item {
+                Ok(o) => Ok(convert::outbound(o)),
+                Err(e) => Err(grpc_status(&e)),
+            });
         Ok(Response::new(Box::pin(out)))
     }
 

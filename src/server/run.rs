@@ -51,9 +51,8 @@ pub async fn serve(config: ServerConfig) -> Result<()> {
         let _ = rx.wait_for(|s| *s).await;
     };
     let header_timeout = state.limits.header_timeout;
-    let incoming = tokio_stream::wrappers::TcpListenerStream::new(grpc_listener).map(move |c| {
-        c.map(|s| HandshakeDeadline::new(s, HTTP2_OPENING_BYTES, header_timeout))
-    });
+    let incoming = tokio_stream::wrappers::TcpListenerStream::new(grpc_listener)
+        .map(move |c| c.map(|s| HandshakeDeadline::new(s, HTTP2_OPENING_BYTES, header_timeout)));
     let grpc = tonic::transport::Server::builder()
         .add_service(health_service)
         .add_service(reflection)

@@ -194,7 +194,11 @@ mod tests {
 
     #[test]
     fn a_whole_utterance_is_checked_in_order_of_start() {
-        let words = [word("a", 0.3, 0.3), word("b", 0.0, 0.1), word("c", 0.2, 0.2)];
+        let words = [
+            word("a", 0.3, 0.3),
+            word("b", 0.0, 0.1),
+            word("c", 0.2, 0.2),
+        ];
         assert!(check_words(&words, limits(), 0.5).is_ok());
         let mut dense = words.to_vec();
         dense.push(word("d", 0.1, 0.1));

@@ -4,12 +4,12 @@
 use super::limits::InputLimits;
 use super::pcm::Encoding;
 use super::session::{FrameFormat, StreamSettings};
+use crate::error::echo;
 use crate::matching::matcher::{
     Ablation, AudioMetric, Controls, FirstCode, HeightConstraint, ModalityWeights, TieOrder,
     DEFAULT_FREQUENCY_WEIGHT,
 };
 use crate::retarget::Rigs;
-use crate::error::echo;
 use crate::{Error, Result};
 use std::time::Duration;
 

@@ -18,10 +18,10 @@ use crate::corpus::{Word, SAMPLE_RATE};
 use crate::engine::{
     frames_for, ContextEmbedder, FrameDecoder, Generator, StepPlanner, StepRecord,
 };
+use crate::error::echo;
 use crate::matching::matcher::{AudioMetric, Controls};
 use crate::models::StreamingQuantizer;
 use crate::retarget::{Retargeter, Rig};
-use crate::error::echo;
 use crate::{Error, Result};
 use std::collections::BTreeMap;
 use std::sync::Arc;

@@ -30,16 +30,13 @@ def _missing() -> str | None:
     return None
 
 
-@pytest.fixture(scope="session")
-def server(tmp_path_factory):
-    why = _missing()
-    if why:
-        pytest.skip(why)
+def start_server(log: Path, *flags: str):
+    """Starts `qpgesture serve` on free loopback ports with `flags`; yields its addresses once
+    it is ready, and stops it afterwards (a generator for fixtures)."""
     grpc_port, http_port = _free_port(), _free_port()
-    log = tmp_path_factory.mktemp("server") / "server.log"
     with open(log, "w") as out:
         proc = subprocess.Popen(
-            [str(BINARY), "serve", "--grpc-addr", f"127.0.0.1:{grpc_port}", "--http-addr", f"127.0.0.1:{http_port}"],
+            [str(BINARY), "serve", "--grpc-addr", f"127.0.0.1:{grpc_port}", "--http-addr", f"127.0.0.1:{http_port}", *flags],
             cwd=REPO, stdout=out, stderr=subprocess.STDOUT,
         )
     http = f"http://127.0.0.1:{http_port}"
@@ -57,12 +54,20 @@ def server(tmp_path_factory):
             proc.kill()
             raise RuntimeError("the server was not ready within 120 s")
         time.sleep(0.2)
-    yield {"grpc": f"127.0.0.1:{grpc_port}", "http": http}
+    yield {"grpc": f"127.0.0.1:{grpc_port}", "http": http, "pid": proc.pid}
     proc.terminate()
     try:
         proc.wait(timeout=15)
     except subprocess.TimeoutExpired:
         proc.kill()
+
+
+@pytest.fixture(scope="session")
+def server(tmp_path_factory):
+    why = _missing()
+    if why:
+        pytest.skip(why)
+    yield from start_server(tmp_path_factory.mktemp("server") / "server.log")
 
 
 @pytest.fixture(scope="session")

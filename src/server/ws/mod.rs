@@ -188,8 +188,5 @@ async fn send(
     let Some(deadline) = ended.deadline(linger) else {
         return false;
     };
-    matches!(
-        tokio::time::timeout_at(deadline, send).await,
-        Ok(Ok(()))
-    )
+    matches!(tokio::time::timeout_at(deadline, send).await, Ok(Ok(())))
 }

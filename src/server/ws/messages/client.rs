@@ -19,11 +19,8 @@ impl EnumValue {
     fn number(&self, what: &str, from_name: fn(&str) -> Option<i32>) -> Result<i32> {
         match self {
             EnumValue::Number(n) => Ok(*n),
-            EnumValue::Name(s) => {
-                from_name(s).ok_or_else(|| {
-                    Error::invalid(format!("unknown {what} {}", crate::error::echo(s)))
-                })
-            }
+            EnumValue::Name(s) => from_name(s)
+                .ok_or_else(|| Error::invalid(format!("unknown {what} {}", crate::error::echo(s)))),
         }
     }
 }
@@ -58,9 +55,7 @@ pub fn uint64<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<u64, D::Er
         Ok(U64::Text(s)) => s
             .trim()
             .parse()
-            .map_err(|_| {
-                D::Error::custom(format!("{} is not a uint64", crate::error::echo(&s)))
-            }),
+            .map_err(|_| D::Error::custom(format!("{} is not a uint64", crate::error::echo(&s)))),
         Err(_) => Err(D::Error::custom(
             "expected a uint64 as a number or a decimal string",
         )),
