@@ -168,7 +168,7 @@ async fn websocket_protocol_errors_close_with_1002_or_1007_not_1013() {
     if !setup_present() {
         return;
     }
-    let take = Take::make(4.0);
+    let take = Take::make(8.0);
     let server = Server::start(FLAGS);
     let config = config("FRAME_FORMAT_NONE").to_string();
     let hostile = async {
@@ -275,7 +275,7 @@ async fn connections_that_never_finish_their_headers_or_preface_are_closed() {
     if !setup_present() {
         return;
     }
-    let take = Take::make(4.0);
+    let take = Take::make(8.0);
     let server = Server::start(FLAGS);
     let hostile = async {
         // Half an HTTP/1 request head; nothing at all; half an HTTP/2 preface.
@@ -331,7 +331,7 @@ async fn generate_answers_413_over_the_limit_and_400_for_non_finite_samples() {
     if !setup_present() {
         return;
     }
-    let take = Take::make(4.0);
+    let take = Take::make(8.0);
     let server = Server::start(FLAGS);
     let a = server.http;
     let hostile = async {

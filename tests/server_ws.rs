@@ -238,8 +238,8 @@ async fn bad_input_gets_its_error_and_close_code_and_harms_no_other_stream() {
             (
                 "an oversized message",
                 vec![text(good.clone()), Message::binary(vec![0; 100_000])],
-                "invalid_input",
-                1007,
+                "too_large",
+                1009,
             ),
         ];
         for (what, frames, code, close) in cases {

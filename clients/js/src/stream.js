@@ -17,11 +17,13 @@ export class StreamError extends Error {
 /** What the server's close codes mean (see the README's WebSocket section). */
 export const CLOSE_CODES = {
   1000: 'normal end',
+  1002: 'protocol error',
   1006: 'connection lost',
   1007: 'bad input',
   1008: 'not found or timed out',
+  1009: 'message too big',
   1011: 'server error',
-  1013: 'server full or shutting down',
+  1013: 'server full, shutting down or the client read too slowly',
 };
 
 /** `http://host:8080` or `ws://host:8080` (any path) to the stream's `ws://host:8080/v1/stream`. */
