@@ -2,6 +2,7 @@
 //! session core.
 //!
 //! - [`config`]: addresses, databases, limits.
+//! - [`conn`]: connection deadlines (HTTP/1 headers, the HTTP/2 preface).
 //! - [`state`]: what handlers share; admission of streams; the server's phase.
 //! - [`pool`]: the compute workers.
 //! - [`driver`]: one stream's life, for every transport.
@@ -15,6 +16,7 @@
 #![warn(clippy::too_many_lines)]
 
 pub mod config;
+pub mod conn;
 pub mod convert;
 pub mod driver;
 pub mod errors;
