@@ -7,6 +7,7 @@
 //! models.
 
 mod server_common;
+mod skip;
 mod speech_common;
 
 use futures::{SinkExt, StreamExt};
@@ -164,6 +165,7 @@ async fn close_of(s: &mut TcpStream) -> Option<(u16, String)> {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 async fn websocket_protocol_errors_close_with_1002_or_1007_not_1013() {
     if !setup_present() {
         return;
@@ -197,6 +199,7 @@ async fn websocket_protocol_errors_close_with_1002_or_1007_not_1013() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 async fn a_websocket_reader_too_slow_gets_a_1013_close_with_its_reason() {
     if !setup_present() {
         return;
@@ -271,6 +274,7 @@ async fn closed_within(s: &mut TcpStream, within: Duration) -> bool {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 async fn connections_that_never_finish_their_headers_or_preface_are_closed() {
     if !setup_present() {
         return;
@@ -327,6 +331,7 @@ fn float_wav(samples: &[f32]) -> Vec<u8> {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 async fn generate_answers_413_over_the_limit_and_400_for_non_finite_samples() {
     if !setup_present() {
         return;
