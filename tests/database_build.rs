@@ -48,6 +48,7 @@ fn a_synthetic_corpus_builds_into_a_consistent_database() {
             mirror: true,
             ..Settings::default()
         },
+        ..BuildOptions::default()
     };
     let contents = build(&dir, &models, &options, &ProgressBar::hidden()).expect("build");
     let path = tmp.path().join("synth.qpdb");
@@ -294,6 +295,7 @@ fn audio_features_are_built_on_request_and_match_by_cosine() {
             audio_features: Some(AudioFeatureSettings::default()),
             ..Settings::default()
         },
+        ..BuildOptions::default()
     };
     let contents = build(&dir, &models, &options, &ProgressBar::hidden()).expect("build");
     let path = tmp.path().join("features.qpdb");
@@ -451,4 +453,34 @@ fn the_command_line_adds_audio_features_on_request() {
         .expect("run qpgesture");
     let help = String::from_utf8_lossy(&help.stdout);
     assert!(help.contains("1,536 bytes per position"), "{help}");
+}
+
+#[test]
+fn any_number_of_jobs_builds_the_same_database() {
+    if models().is_none() {
+        return;
+    }
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = corpus(tmp.path());
+    let config = SessionConfig {
+        replicas: 3,
+        ..SessionConfig::default()
+    };
+    let models = ModelSet::load(default_dir(), &config).expect("default models");
+    let built = |jobs: usize| {
+        let options = BuildOptions {
+            settings: Settings {
+                mirror: true,
+                ..Settings::default()
+            },
+            jobs,
+        };
+        let contents = build(&dir, &models, &options, &ProgressBar::hidden()).expect("build");
+        let path = tmp.path().join(format!("jobs{jobs}.qpgdb"));
+        write(&contents, &path).expect("write");
+        std::fs::read(&path).expect("read")
+    };
+    let one = built(1);
+    assert!(one.len() > 1000);
+    assert!(one == built(3), "3 jobs gave another database than 1");
 }

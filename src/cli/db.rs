@@ -50,6 +50,11 @@ pub struct BuildDbArgs {
     /// Threads inside each model session.
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
+    /// Phase-encoder and text-encoder calls run side by side on this many threads, each with
+    /// its own sessions (0: one per core). The database is the same, bit for bit, for any
+    /// value; each job holds its own copy of the models in memory (about 100 MB).
+    #[arg(long, env = "QPGESTURE_BUILD_JOBS", default_value_t = 0)]
+    pub jobs: usize,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -92,8 +97,13 @@ pub enum DbCommand {
 
 pub fn run_build(args: BuildDbArgs) -> crate::Result<ExitCode> {
     let dir = args.models.unwrap_or_else(default_dir);
+    let jobs = match args.jobs {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        n => n,
+    };
     let config = SessionConfig {
         intra_threads: args.threads.max(1),
+        replicas: jobs,
         ..SessionConfig::default()
     };
     let models = ModelSet::load(&dir, &config)?;
@@ -110,6 +120,7 @@ pub fn run_build(args: BuildDbArgs) -> crate::Result<ExitCode> {
             audio_features: args.audio_features.then(AudioFeatureSettings::default),
             ..Settings::default()
         },
+        jobs,
     };
     let bar = ProgressBar::new(0);
     if let Ok(style) =

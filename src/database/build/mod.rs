@@ -22,6 +22,7 @@
 mod audio_features;
 mod codes;
 mod mean;
+mod parallel;
 pub(crate) mod sampling;
 mod take;
 
@@ -47,6 +48,10 @@ pub struct BuildOptions {
     /// Sampling settings; `settings.mirror` adds every take's mirror image, and
     /// `settings.audio_features` (its statistics filled in by the build) the audio features.
     pub settings: Settings,
+    /// Phase-encoder calls run side by side on this many threads (0 or 1: one at a time), each
+    /// on its own session of the model set (`SessionConfig::replicas` should be at least this).
+    /// The database is the same, bit for bit, for any value.
+    pub jobs: usize,
 }
 
 /// What a build produced, for the command line.
@@ -152,7 +157,7 @@ pub fn build(
                 }
             }
             mean.add(&v.motion.frames);
-            let clips = add_variant(&mut b, models, settings, &standardizer, &take, v)?;
+            let clips = add_variant(&mut b, models, options, &standardizer, &take, v)?;
             takes.push(TakeEntry {
                 name: take.name.clone(),
                 mirrored: v.mirrored,
@@ -175,18 +180,19 @@ pub fn build(
             dir.display()
         )));
     }
-    finish(b, models, settings, &standardizer, skeleton, base, takes)
+    finish(b, models, options, &standardizer, skeleton, base, takes)
 }
 
 /// Adds one variant's clips; returns them for the take list.
 fn add_variant(
     b: &mut Builder,
     models: &ModelSet,
-    settings: &Settings,
+    options: &BuildOptions,
     standardizer: &Standardizer,
     take: &take::Take,
     v: &take::Variant,
 ) -> Result<Vec<ClipEntry>> {
+    let settings = &options.settings;
     let n = v.features.len();
     let audio = models.audio.params();
     let radius = settings.text_radius_seconds();
@@ -237,22 +243,24 @@ fn add_variant(
             };
             b.sentences.push(sentence);
         }
-        add_phase(b, models, &v.velocity, a, a + len)?;
+        add_phase(b, models, &v.velocity, a..a + len, options.jobs)?;
     }
     Ok(entries)
 }
 
-/// The phase manifold of frames `[a, end)` of a take with velocity `velocity`.
+/// The phase manifold of `frames` of a take with velocity `velocity`, in batches of
+/// [`PHASE_BATCH`] frames run on up to `jobs` threads (the same batches for any `jobs`).
 fn add_phase(
     b: &mut Builder,
     models: &ModelSet,
     velocity: &[Velocity],
-    a: usize,
-    end: usize,
+    frames: std::ops::Range<usize>,
+    jobs: usize,
 ) -> Result<()> {
     let started = std::time::Instant::now();
-    let frames: Vec<usize> = (a..end).collect();
-    for batch in frames.chunks(PHASE_BATCH) {
+    let frames: Vec<usize> = frames.collect();
+    let batches: Vec<&[usize]> = frames.chunks(PHASE_BATCH).collect();
+    let manifolds = parallel::map_in_order(&batches, jobs, |batch| {
         let windows: Vec<Vec<Velocity>> = batch
             .iter()
             .map(|&f| {
@@ -262,9 +270,10 @@ fn add_phase(
             })
             .collect();
         let refs: Vec<&[Velocity]> = windows.iter().map(Vec::as_slice).collect();
-        for m in models.phase.manifold(&refs)? {
-            b.phase.extend_from_slice(&m);
-        }
+        models.phase.manifold(&refs)
+    })?;
+    for m in manifolds.iter().flatten() {
+        b.phase.extend_from_slice(m);
     }
     b.phase_seconds += started.elapsed().as_secs_f64();
     Ok(())
@@ -274,18 +283,23 @@ fn add_phase(
 fn finish(
     b: Builder,
     models: &ModelSet,
-    settings: &Settings,
+    options: &BuildOptions,
     standardizer: &Standardizer,
     skeleton: crate::motion::Skeleton,
     base: crate::motion::Pose,
     takes: Vec<TakeEntry>,
 ) -> Result<Contents> {
+    let settings = &options.settings;
     let started = std::time::Instant::now();
     let text_dim = models.text.dim();
     let mut sentence_embeddings = Vec::with_capacity(b.sentence_text.len() * text_dim);
-    for batch in b.sentence_text.chunks(TEXT_BATCH) {
+    let batches: Vec<&[String]> = b.sentence_text.chunks(TEXT_BATCH).collect();
+    let embedded = parallel::map_in_order(&batches, options.jobs, |batch| {
         let refs: Vec<&str> = batch.iter().map(String::as_str).collect();
-        for e in models.text.embed(&refs)? {
+        models.text.embed(&refs)
+    })?;
+    for rows in embedded {
+        for e in rows {
             let norm = e.iter().map(|x| f64::from(*x).powi(2)).sum::<f64>().sqrt();
             let k = if norm > 0.0 { 1.0 / norm } else { 0.0 };
             sentence_embeddings.extend(e.iter().map(|x| (f64::from(*x) * k) as f32));
