@@ -52,7 +52,7 @@ case "$out/" in "$repo"/*)
   git -C "$repo" check-ignore -q "$out" \
     || die "OUT_DIR $out is inside the repository and not ignored by git (it holds motion and audio of licensed takes): use out/... or a folder outside"
 esac
-[ -x "$py" ] || die "models/.venv is missing: run scripts/setup.sh first"
+[ -x "$py" ] || die "models/.venv is missing: run scripts/setup.sh --train first"
 (cd "$repo" && cargo build --release --quiet)
 mkdir -p "$out"
 # What the outputs depend on beyond the commands: the split and the default models' cards. A

@@ -119,9 +119,9 @@ mkdir -p "$work"
 
 # ---- tools -------------------------------------------------------------------------------
 [ -x "$bin" ] || die "$bin is missing: build it with 'cargo build --release' in $repo (or run scripts/setup.sh, which also builds it)"
-[ -x "$py" ] || die "models/.venv is missing: run scripts/setup.sh first (it installs the Python environment of models/)"
+[ -x "$py" ] || die "models/.venv is missing: run scripts/setup.sh --train first (it installs the training environment of models/)"
 "$py" -c 'import torch, qpgesture_models' 2>/dev/null \
-  || die "models/.venv cannot import torch and qpgesture_models: rerun scripts/setup.sh"
+  || die "models/.venv cannot import torch and qpgesture_models: run scripts/setup.sh --train (the serving setup has no PyTorch)"
 for f in audio_quantizer.onnx audio_quantizer.json text_encoder.onnx text_encoder.json tokenizer.json; do
   [ -f "$defaults/$f" ] || die "$defaults/$f is missing: run scripts/setup.sh (it exports the text encoder into models/default)"
 done

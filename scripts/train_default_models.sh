@@ -30,7 +30,7 @@ for s in "${step_list[@]}"; do
   case "$s" in vqvae|phase|motion_ae|melpq) ;; *) echo "STEPS: unknown step '$s' (vqvae phase motion_ae melpq)" >&2; exit 2;; esac
 done
 
-[ -x "$py" ] || { echo "models/.venv is missing: run scripts/setup.sh first" >&2; exit 3; }
+[ -x "$py" ] && "$py" -c "import torch" 2>/dev/null || { echo "models/.venv has no PyTorch: run scripts/setup.sh --train first" >&2; exit 3; }
 (cd "$repo" && cargo build --release --quiet)
 mkdir -p "$work" "$out"
 
