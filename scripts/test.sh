@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The project's test command: sets up what is missing (idempotent), checks formatting and lints,
+# The project's test command: sets up what is missing (idempotent; `setup.sh --train`, since the
+# models/ tests need PyTorch and the training environment), checks formatting and lints,
 # then runs the Rust tests (those marked #[ignore = "needs …"] included: setup has made what they
 # need), the models/ Python tests, and the clients' and the page's tests
 # (scripts/test_clients.sh: the Python and JavaScript clients against a real server, the page in
@@ -8,7 +9,7 @@
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$repo"
-bash scripts/setup.sh
+bash scripts/setup.sh --train
 skip_log="$(mktemp)"
 trap 'rm -f "$skip_log"' EXIT
 echo
