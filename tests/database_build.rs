@@ -2,6 +2,7 @@
 //! checked on what the database file holds. Skipped when the default text encoder
 //! (made by `scripts/setup.sh`) is absent.
 
+mod skip;
 use indicatif::ProgressBar;
 use qpgesture::corpus::synth::{self, SynthOptions};
 use qpgesture::database::{build, info, write, BuildOptions, Database, Settings};
@@ -14,10 +15,10 @@ use std::path::{Path, PathBuf};
 fn models() -> Option<ModelSet> {
     let path = card_path(&default_dir(), Role::TextEncoder);
     if !path.is_file() {
-        eprintln!(
-            "skipped: {} is absent (scripts/setup.sh exports the text encoder)",
+        skip::skip(format_args!(
+            "{} is absent (scripts/setup.sh exports the text encoder)",
             path.display()
-        );
+        ));
         return None;
     }
     Some(ModelSet::load(default_dir(), &SessionConfig::default()).expect("default models"))
@@ -39,6 +40,7 @@ fn corpus(dir: &Path) -> PathBuf {
 }
 
 #[test]
+#[ignore = "needs the text encoder exported by scripts/setup.sh"]
 fn a_synthetic_corpus_builds_into_a_consistent_database() {
     let Some(models) = models() else { return };
     let tmp = tempfile::tempdir().expect("tempdir");
@@ -48,6 +50,7 @@ fn a_synthetic_corpus_builds_into_a_consistent_database() {
             mirror: true,
             ..Settings::default()
         },
+        ..BuildOptions::default()
     };
     let contents = build(&dir, &models, &options, &ProgressBar::hidden()).expect("build");
     let path = tmp.path().join("synth.qpdb");
@@ -208,6 +211,7 @@ fn a_synthetic_corpus_builds_into_a_consistent_database() {
 }
 
 #[test]
+#[ignore = "needs the text encoder exported by scripts/setup.sh"]
 fn a_folder_without_takes_is_refused() {
     let Some(models) = models() else { return };
     let tmp = tempfile::tempdir().expect("tempdir");
@@ -222,6 +226,7 @@ fn a_folder_without_takes_is_refused() {
 }
 
 #[test]
+#[ignore = "needs the text encoder exported by scripts/setup.sh"]
 fn the_command_line_builds_and_describes_a_database() {
     if models().is_none() {
         return;
@@ -278,6 +283,7 @@ fn fixture_models() -> ModelSet {
 }
 
 #[test]
+#[ignore = "needs the text encoder exported by scripts/setup.sh"]
 fn audio_features_are_built_on_request_and_match_by_cosine() {
     use qpgesture::audio_features::{
         mel_frames, AudioFeatureSettings, AudioFeatureSpec, MelStream,
@@ -294,6 +300,7 @@ fn audio_features_are_built_on_request_and_match_by_cosine() {
             audio_features: Some(AudioFeatureSettings::default()),
             ..Settings::default()
         },
+        ..BuildOptions::default()
     };
     let contents = build(&dir, &models, &options, &ProgressBar::hidden()).expect("build");
     let path = tmp.path().join("features.qpdb");
@@ -451,4 +458,34 @@ fn the_command_line_adds_audio_features_on_request() {
         .expect("run qpgesture");
     let help = String::from_utf8_lossy(&help.stdout);
     assert!(help.contains("1,536 bytes per position"), "{help}");
+}
+
+#[test]
+fn any_number_of_jobs_builds_the_same_database() {
+    if models().is_none() {
+        return;
+    }
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = corpus(tmp.path());
+    let config = SessionConfig {
+        replicas: 3,
+        ..SessionConfig::default()
+    };
+    let models = ModelSet::load(default_dir(), &config).expect("default models");
+    let built = |jobs: usize| {
+        let options = BuildOptions {
+            settings: Settings {
+                mirror: true,
+                ..Settings::default()
+            },
+            jobs,
+        };
+        let contents = build(&dir, &models, &options, &ProgressBar::hidden()).expect("build");
+        let path = tmp.path().join(format!("jobs{jobs}.qpgdb"));
+        write(&contents, &path).expect("write");
+        std::fs::read(&path).expect("read")
+    };
+    let one = built(1);
+    assert!(one.len() > 1000);
+    assert!(one == built(3), "3 jobs gave another database than 1");
 }

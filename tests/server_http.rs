@@ -4,6 +4,7 @@
 //! Skipped with a note when setup has not made the default models.
 
 mod server_common;
+mod skip;
 mod speech_common;
 
 use base64::Engine as _;
@@ -11,6 +12,7 @@ use serde_json::json;
 use server_common::{expected, http, setup_present, Server, Take};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 async fn health_readiness_info_and_metrics() {
     if !setup_present() {
         return;
@@ -60,6 +62,7 @@ async fn health_readiness_info_and_metrics() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
 async fn generate_answers_a_bvh_or_the_steps_and_400_for_a_bad_body() {
     if !setup_present() {
         return;
@@ -153,7 +156,12 @@ async fn generate_answers_a_bvh_or_the_steps_and_400_for_a_bad_body() {
             Some("audio/wav"),
             b"not a wav file".to_vec(),
         ),
-        ("a short body", "/v1/generate", None, b"RI".to_vec()),
+        (
+            "a short body",
+            "/v1/generate",
+            Some("audio/x-wav"),
+            b"RI".to_vec(),
+        ),
         (
             "bad JSON",
             "/v1/generate",
@@ -192,4 +200,14 @@ async fn generate_answers_a_bvh_or_the_steps_and_400_for_a_bad_body() {
     .await;
     assert_eq!(r.status, 404, "{}", r.text());
     assert_eq!(r.json()["error"], "not_found");
+    // A body that is neither WAV nor JSON (a cross-site form can send text/plain blind).
+    for ctype in [
+        None,
+        Some("text/plain"),
+        Some("application/x-www-form-urlencoded"),
+    ] {
+        let r = http(a, "POST", "/v1/generate", ctype, &wav).await;
+        assert_eq!(r.status, 415, "{ctype:?}: {}", r.text());
+        assert_eq!(r.json()["error"], "unsupported_media_type");
+    }
 }
