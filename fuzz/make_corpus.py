@@ -275,6 +275,10 @@ def session_seeds(take: Path) -> None:
     f32 = struct.pack(f"<{n}f", *(x / 32768 for x in s[:n]))
     write("stream_session", "f32_without_words.bin",
           config(rate, 2, 1, uint(9, 1)) + request(2, nested(1, f32)) + end)
+    # 1 Hz and one 2-byte chunk: one second of audio declared, and without a minimum sample
+    # rate the resampler's padded last block stood for over an hour of it (seconds of CPU).
+    write("stream_session", "low_rate_1hz.bin",
+          config(1, 1) + request(2, nested(1, b"\x00\x10")) + end)
     # Out of order: audio before the config.
     write("stream_session", "audio_first.bin", request(2, nested(1, pcm[:64])) + config(rate, 1))
 

@@ -25,7 +25,6 @@ use qpgesture::{Error, Result};
 use std::collections::BTreeMap;
 use std::sync::{Arc, OnceLock};
 use tokio::runtime::Runtime;
-use tokio::sync::mpsc;
 
 const MAX_MESSAGES: usize = 32;
 const MAX_CHUNK_BYTES: usize = 16 << 10;
@@ -123,7 +122,7 @@ fuzz_target!(|data: &[u8]| {
             Ok(p) => p,
             Err(e) => panic!("no room for a stream on an idle server: {e}"),
         };
-        let (tx, mut rx) = mpsc::channel(state.limits.output_queue);
+        let (tx, mut rx) = driver::outbound(state.limits.output_queue);
         let drive = driver::drive(state.clone(), permit, stream::iter(inbound), tx);
         let collect = async {
             let mut outputs = Vec::new();
