@@ -15,7 +15,7 @@
 //!   row for the same audio and centre.
 //!
 //! The engine, per stream:
-//! ```ignore
+//! ```text
 //! let spec = AudioFeatureSpec::from_settings(&db.header().settings)?; // once per database
 //! let mut mel = MelStream::new(spec.mel())?;
 //! let mut frames = Vec::new();              // every frame so far, `spec.bands()` numbers each
