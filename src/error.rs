@@ -21,6 +21,12 @@ pub enum ErrorKind {
     Exhausted,
     /// A time limit passed (an idle stream).
     TimedOut,
+    /// The caller did not say who it is, or is no one the server knows.
+    Unauthenticated,
+    /// The caller is known but may not use what it asked for.
+    PermissionDenied,
+    /// The caller has used up its own share (its concurrent streams), not the server's.
+    QuotaExceeded,
     /// Reading or writing failed (a file that does not exist is [`ErrorKind::NotFound`]).
     Io,
     /// A bug or an impossible state.
@@ -57,6 +63,12 @@ pub enum Error {
     #[error("{0}")]
     TimedOut(String),
     #[error("{0}")]
+    Unauthenticated(String),
+    #[error("{0}")]
+    PermissionDenied(String),
+    #[error("{0}")]
+    QuotaExceeded(String),
+    #[error("{0}")]
     Internal(String),
 }
 
@@ -74,6 +86,9 @@ impl Error {
             Error::Unavailable(m) => Error::Unavailable(format!("{what}: {m}")),
             Error::Exhausted(m) => Error::Exhausted(format!("{what}: {m}")),
             Error::TimedOut(m) => Error::TimedOut(format!("{what}: {m}")),
+            Error::Unauthenticated(m) => Error::Unauthenticated(format!("{what}: {m}")),
+            Error::PermissionDenied(m) => Error::PermissionDenied(format!("{what}: {m}")),
+            Error::QuotaExceeded(m) => Error::QuotaExceeded(format!("{what}: {m}")),
             Error::Internal(m) => Error::Internal(format!("{what}: {m}")),
             e @ (Error::Io { .. } | Error::Parse { .. }) => e,
         }
@@ -92,6 +107,9 @@ impl Error {
             Error::Unavailable(_) => ErrorKind::Unavailable,
             Error::Exhausted(_) => ErrorKind::Exhausted,
             Error::TimedOut(_) => ErrorKind::TimedOut,
+            Error::Unauthenticated(_) => ErrorKind::Unauthenticated,
+            Error::PermissionDenied(_) => ErrorKind::PermissionDenied,
+            Error::QuotaExceeded(_) => ErrorKind::QuotaExceeded,
             Error::Internal(_) => ErrorKind::Internal,
         }
     }

@@ -7,7 +7,7 @@ fn main() -> ExitCode {
         Ok(cli) => cli,
         Err(e) => e.exit(),
     };
-    qpgesture::cli::init_tracing(cli.verbose);
+    qpgesture::cli::init_tracing(cli.verbose, cli.log_format);
     match qpgesture::cli::run(cli, Some(&matches)) {
         Ok(code) => code,
         Err(err) => {

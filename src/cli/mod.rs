@@ -7,6 +7,7 @@ mod eval;
 mod generate;
 mod loadtest;
 mod models;
+mod security;
 mod serve;
 mod synth;
 
@@ -24,6 +25,9 @@ pub struct Cli {
     /// More log output (-v: debug, -vv: trace). RUST_LOG overrides.
     #[arg(short, long, action = clap::ArgAction::Count, global = true)]
     pub verbose: u8,
+    /// Log lines as text, or as one JSON object each (for a log collector).
+    #[arg(long, global = true, env = "QPGESTURE_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
+    pub log_format: LogFormat,
     #[command(subcommand)]
     pub command: Command,
 }
@@ -44,13 +48,21 @@ pub enum Command {
     Generate(generate::GenerateArgs),
     /// Serve gesture streams over gRPC and WebSocket.
     Serve(serve::ServeArgs),
+    /// API keys for `serve --api-keys`: make one, or hash one.
+    Keys(security::KeysArgs),
     /// Load-test a server with concurrent real-time gRPC streams.
     Loadtest(loadtest::LoadtestArgs),
     /// Objective metrics of generated against natural motion (BVH files).
     Eval(eval::EvalArgs),
 }
 
-pub fn init_tracing(verbose: u8) {
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LogFormat {
+    Text,
+    Json,
+}
+
+pub fn init_tracing(verbose: u8, format: LogFormat) {
     use tracing_subscriber::EnvFilter;
     // ONNX Runtime's own INFO lines (library loaded, devices found) are noise at default level.
     let default = match verbose {
@@ -59,6 +71,15 @@ pub fn init_tracing(verbose: u8) {
         _ => "trace",
     };
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(default));
+    if format == LogFormat::Json {
+        let _ = tracing_subscriber::fmt()
+            .json()
+            .with_env_filter(filter)
+            .with_writer(std::io::stderr)
+            .with_target(false)
+            .try_init();
+        return;
+    }
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
@@ -78,6 +99,7 @@ pub fn run(cli: Cli, matches: Option<&clap::ArgMatches>) -> crate::Result<ExitCo
         Command::Serve(args) => {
             serve::run(args, matches.and_then(|m| m.subcommand_matches("serve")))
         }
+        Command::Keys(args) => security::run_keys(args),
         Command::Loadtest(args) => loadtest::run(args),
         Command::Eval(args) => eval::run(args),
     }
@@ -88,8 +110,12 @@ pub fn exit_code(err: &Error) -> ExitCode {
     match err.kind() {
         ErrorKind::InvalidInput | ErrorKind::NotFound | ErrorKind::Mismatch => ExitCode::from(2),
         ErrorKind::Unavailable => ExitCode::from(3),
-        ErrorKind::Io | ErrorKind::Internal | ErrorKind::Exhausted | ErrorKind::TimedOut => {
-            ExitCode::from(1)
-        }
+        ErrorKind::Io
+        | ErrorKind::Internal
+        | ErrorKind::Exhausted
+        | ErrorKind::TimedOut
+        | ErrorKind::Unauthenticated
+        | ErrorKind::PermissionDenied
+        | ErrorKind::QuotaExceeded => ExitCode::from(1),
     }
 }

@@ -20,11 +20,11 @@ pub struct ServeArgs {
     /// environment variables win over it.
     #[arg(long, env = "QPGESTURE_CONFIG")]
     pub config: Option<PathBuf>,
-    /// The gRPC address.
-    #[arg(long, env = "QPGESTURE_GRPC_ADDR", default_value = "0.0.0.0:50051")]
+    /// The gRPC address (loopback by default: 0.0.0.0:50051 serves every interface).
+    #[arg(long, env = "QPGESTURE_GRPC_ADDR", default_value = "127.0.0.1:50051")]
     pub grpc_addr: SocketAddr,
-    /// The HTTP address (WebSocket, health, metrics).
-    #[arg(long, env = "QPGESTURE_HTTP_ADDR", default_value = "0.0.0.0:8080")]
+    /// The HTTP address (WebSocket, health, metrics; loopback by default).
+    #[arg(long, env = "QPGESTURE_HTTP_ADDR", default_value = "127.0.0.1:8080")]
     pub http_addr: SocketAddr,
     /// A database to serve, `NAME=FILE`, or `NAME=FILE@MODELS_DIR` when it was built with other
     /// models than `--models`; repeatable (environment: comma-separated). Without any, the
@@ -89,6 +89,8 @@ pub struct ServeArgs {
     /// On SIGTERM, seconds running streams may take to finish.
     #[arg(long, env = "QPGESTURE_SHUTDOWN_GRACE_SECONDS", default_value_t = Limits::default().shutdown_grace.as_secs_f64())]
     pub shutdown_grace_seconds: f64,
+    #[command(flatten)]
+    pub security: super::security::SecurityArgs,
 }
 
 /// The TOML file: the same settings, all optional.
@@ -118,6 +120,15 @@ struct FileConfig {
     max_word_wait_ms: Option<u64>,
     max_word_lead_seconds: Option<f64>,
     shutdown_grace_seconds: Option<f64>,
+    // The security settings (cli/security.rs).
+    tls_cert: Option<PathBuf>,
+    tls_key: Option<PathBuf>,
+    tls_client_ca: Option<PathBuf>,
+    tls_handshake_timeout_seconds: Option<f64>,
+    api_keys: Option<PathBuf>,
+    open_endpoints: Option<Vec<String>>,
+    cors_origin: Option<Vec<String>>,
+    ws_origin: Option<Vec<String>>,
 }
 
 /// `FILE` or `FILE@MODELS_DIR` for database `name`.
@@ -207,6 +218,31 @@ impl ServeArgs {
             max_word_lead_seconds,
             shutdown_grace_seconds
         );
+        macro_rules! take_security {
+            ($($field:ident),*) => {$(
+                if unset(stringify!($field)) {
+                    if let Some(v) = file.$field.clone() {
+                        self.security.$field = v;
+                    }
+                }
+            )*};
+        }
+        take_security!(
+            tls_handshake_timeout_seconds,
+            open_endpoints,
+            cors_origin,
+            ws_origin
+        );
+        for (flag, value) in [
+            (&mut self.security.tls_cert, &file.tls_cert),
+            (&mut self.security.tls_key, &file.tls_key),
+            (&mut self.security.tls_client_ca, &file.tls_client_ca),
+            (&mut self.security.api_keys, &file.api_keys),
+        ] {
+            if flag.is_none() {
+                flag.clone_from(value);
+            }
+        }
         if self.default_db.is_none() {
             self.default_db = file.default_db.clone();
         }
@@ -283,6 +319,7 @@ impl ServeArgs {
             text_batch: self.text_batch,
             rigs,
             limits,
+            security: self.security.into_config()?,
         })
     }
 }

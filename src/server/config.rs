@@ -77,4 +77,6 @@ pub struct ServerConfig {
     /// Custom rigs to retarget to, by name, beside the built-in ones.
     pub rigs: Vec<(String, PathBuf)>,
     pub limits: Limits,
+    /// TLS, API keys and the page origins allowed.
+    pub security: super::security::SecurityConfig,
 }

@@ -11,6 +11,9 @@ pub fn grpc_code(kind: ErrorKind) -> tonic::Code {
         ErrorKind::Unavailable => tonic::Code::Unavailable,
         ErrorKind::Exhausted => tonic::Code::ResourceExhausted,
         ErrorKind::TimedOut => tonic::Code::DeadlineExceeded,
+        ErrorKind::Unauthenticated => tonic::Code::Unauthenticated,
+        ErrorKind::PermissionDenied => tonic::Code::PermissionDenied,
+        ErrorKind::QuotaExceeded => tonic::Code::ResourceExhausted,
         ErrorKind::Io | ErrorKind::Internal => tonic::Code::Internal,
     }
 }
@@ -28,6 +31,9 @@ pub fn http_status(kind: ErrorKind) -> axum::http::StatusCode {
         ErrorKind::Unavailable => StatusCode::SERVICE_UNAVAILABLE,
         ErrorKind::Exhausted => StatusCode::TOO_MANY_REQUESTS,
         ErrorKind::TimedOut => StatusCode::REQUEST_TIMEOUT,
+        ErrorKind::Unauthenticated => StatusCode::UNAUTHORIZED,
+        ErrorKind::PermissionDenied => StatusCode::FORBIDDEN,
+        ErrorKind::QuotaExceeded => StatusCode::TOO_MANY_REQUESTS,
         ErrorKind::Io | ErrorKind::Internal => StatusCode::INTERNAL_SERVER_ERROR,
     }
 }
@@ -40,6 +46,8 @@ pub fn ws_close_code(kind: ErrorKind) -> u16 {
         ErrorKind::NotFound => 1008,
         ErrorKind::Unavailable | ErrorKind::Exhausted => 1013,
         ErrorKind::TimedOut => 1008,
+        // A key's own limits are policy, not the server's load: retrying at once will not help.
+        ErrorKind::Unauthenticated | ErrorKind::PermissionDenied | ErrorKind::QuotaExceeded => 1008,
         ErrorKind::Io | ErrorKind::Internal => 1011,
     }
 }
@@ -53,6 +61,9 @@ pub fn kind_name(kind: ErrorKind) -> &'static str {
         ErrorKind::Unavailable => "unavailable",
         ErrorKind::Exhausted => "exhausted",
         ErrorKind::TimedOut => "timed_out",
+        ErrorKind::Unauthenticated => "unauthenticated",
+        ErrorKind::PermissionDenied => "permission_denied",
+        ErrorKind::QuotaExceeded => "quota_exceeded",
         ErrorKind::Io => "io",
         ErrorKind::Internal => "internal",
     }

@@ -1,6 +1,7 @@
 //! A whole utterance at once (gRPC `Generate`, `POST /v1/generate`): the offline engine on the
 //! compute pool, with a stream's admission and limits.
 
+use super::auth::Access;
 use super::state::AppState;
 use crate::corpus::{read_wav_bytes, Word};
 use crate::engine::{self, OfflineConfig, Speech, StepRecord};
@@ -39,19 +40,31 @@ pub struct GenerateResult {
     pub joints: Vec<JointInfo>,
 }
 
+/// Runs `job` for a caller with `access`: its key must allow the database and have a stream
+/// free, as the server must.
 pub async fn generate(
     state: &Arc<AppState>,
+    access: &Access,
     job: GenerateJob,
     transport: &str,
 ) -> Result<GenerateResult> {
-    let permit = state.admit(transport)?;
+    let admitted = access
+        .check_database(&job.database, &state.default_database)
+        .and_then(|()| Ok((access.admit()?, state.admit(transport)?)));
+    let (key_permit, permit) = match admitted {
+        Ok(p) => p,
+        Err(e) => {
+            state.metrics.error(e.kind());
+            return Err(e);
+        }
+    };
     let result = match (state.database(&job.database), state.rigs.get(&job.target)) {
         (Ok(served), Ok(rig)) => {
             let max_seconds = state.limits.max_stream_seconds;
             state
                 .pool
                 .run(move || -> Result<GenerateResult> {
-                    let _permit = permit;
+                    let _permits = (permit, key_permit);
                     run(&served, rig, job, max_seconds)
                 })
                 .await?

@@ -1,5 +1,6 @@
 //! The gRPC front end: `GestureService` over the driver, with health and reflection.
 
+use super::auth;
 use super::convert;
 use super::driver::{self, Outbound};
 use super::errors::grpc_status;
@@ -33,21 +34,21 @@ impl pb::gesture_service_server::GestureService for GrpcService {
         &self,
         request: Request<Streaming<pb::StreamRequest>>,
     ) -> Result<Response<ResponseStream>, Status> {
-        let permit = self.state.admit("grpc").map_err(|e| {
+        let access = auth::grpc::access_of(&request)?;
+        let refused = |e: crate::Error| {
             self.state.metrics.error(e.kind());
             grpc_status(&e)
-        })?;
+        };
+        let key_permit = access.admit().map_err(refused)?;
+        let permit = self.state.admit("grpc").map_err(refused)?;
         let inbound = request.into_inner().map(|m| match m {
             Ok(m) => convert::inbound(m),
             Err(status) => Err(status_error(status)),
         });
+        let default = self.state.default_database.clone();
+        let inbound = auth::Guarded::new(Box::pin(inbound), access, key_permit, default);
         let (tx, rx) = tokio::sync::mpsc::channel(self.state.limits.output_queue.max(1));
-        tokio::spawn(driver::drive(
-            self.state.clone(),
-            permit,
-            Box::pin(inbound),
-            tx,
-        ));
+        tokio::spawn(driver::drive(self.state.clone(), permit, inbound, tx));
         let out = ReceiverStream::new(rx).map(|item: crate::Result<Outbound>| match item {
             Ok(o) => Ok(convert::outbound(o)),
             Err(e) => Err(grpc_status(&e)),
@@ -59,6 +60,7 @@ impl pb::gesture_service_server::GestureService for GrpcService {
         &self,
         request: Request<pb::GenerateRequest>,
     ) -> Result<Response<pb::GenerateResponse>, Status> {
+        let access = auth::grpc::access_of(&request)?;
         let r = request.into_inner();
         let job = GenerateJob {
             database: r.database,
@@ -70,7 +72,7 @@ impl pb::gesture_service_server::GestureService for GrpcService {
             file: r.bvh.then_some(crate::retarget::OutputKind::Bvh),
             target: r.target,
         };
-        let result = generate(&self.state, job, "grpc")
+        let result = generate(&self.state, &access, job, "grpc")
             .await
             .map_err(|e| grpc_status(&e))?;
         let steps = convert::generated_steps(&result);

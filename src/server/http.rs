@@ -1,6 +1,7 @@
 //! The HTTP front end (axum): health, readiness, metrics, `/v1/info`, `POST /v1/generate`,
 //! the WebSocket stream at `/v1/stream` (see `ws`) and the browser page at `/` (see `page`).
 
+use super::auth::Access;
 use super::convert;
 use super::errors::{http_status, kind_name};
 use super::generate::{generate, GenerateJob};
@@ -10,7 +11,7 @@ use crate::retarget::OutputKind;
 use crate::{Error, Result};
 use axum::body::Bytes;
 use axum::extract::rejection::{BytesRejection, QueryRejection};
-use axum::extract::{DefaultBodyLimit, Query, State};
+use axum::extract::{DefaultBodyLimit, Extension, Query, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
@@ -165,11 +166,12 @@ struct GenerateJsonResponse {
 /// `frameFormat` asks). The body may be at most the message-size limit.
 async fn generate_handler(
     State(state): State<Arc<AppState>>,
+    Extension(access): Extension<Access>,
     query: std::result::Result<Query<GenerateQuery>, QueryRejection>,
     headers: HeaderMap,
     body: std::result::Result<Bytes, BytesRejection>,
 ) -> Response {
-    match generate_response(&state, query, &headers, body).await {
+    match generate_response(&state, &access, query, &headers, body).await {
         Ok(r) => r,
         Err(e) => error_response(&e),
     }
@@ -177,6 +179,7 @@ async fn generate_handler(
 
 async fn generate_response(
     state: &Arc<AppState>,
+    access: &Access,
     query: std::result::Result<Query<GenerateQuery>, QueryRejection>,
     headers: &HeaderMap,
     body: std::result::Result<Bytes, BytesRejection>,
@@ -240,7 +243,7 @@ async fn generate_response(
             target: query.target.unwrap_or_default(),
         }
     };
-    let mut result = generate(state, job, "http").await?;
+    let mut result = generate(state, access, job, "http").await?;
     if let Some(bytes) = result.file.take() {
         let content_type = match file {
             Some(OutputKind::Glb) => "model/gltf-binary",

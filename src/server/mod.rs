@@ -10,10 +10,13 @@
 //! - [`proto`]: the generated gRPC code.
 //! - [`ws`]: the WebSocket stream and the HTTP API's JSON messages.
 //! - [`page`]: the browser page at `/`, compiled in.
+//! - [`security`]: TLS ([`tls`], [`listen`]), API keys ([`auth`]) and page origins
+//!   ([`origin`]), around the front ends.
 
 // No function here over 100 lines of code or 7 arguments (the thresholds are in clippy.toml).
 #![warn(clippy::too_many_lines)]
 
+pub mod auth;
 pub mod config;
 pub mod convert;
 pub mod driver;
@@ -21,13 +24,17 @@ pub mod errors;
 pub mod generate;
 pub mod grpc;
 pub mod http;
+pub mod listen;
 pub mod metrics;
+pub mod origin;
 pub mod page;
 pub mod pool;
 pub mod proto;
 pub mod run;
+pub mod security;
 pub mod state;
 pub mod text_batch;
+pub mod tls;
 pub mod ws;
 
 pub use config::{Limits, ServerConfig};

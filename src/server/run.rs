@@ -6,6 +6,7 @@ use super::grpc::GrpcService;
 use super::metrics::Metrics;
 use super::pool::ComputePool;
 use super::proto::gesture_service_server::GestureServiceServer;
+use super::security::Security;
 use super::state::AppState;
 use super::text_batch::TextBatcher;
 use crate::engine::{self, OfflineConfig, Speech};
@@ -18,18 +19,16 @@ use std::io::Write;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tokio::net::TcpListener;
+use tonic::service::interceptor::InterceptedService;
 
 /// Loads everything, serves until a signal, drains, and returns.
 pub async fn serve(config: ServerConfig) -> Result<()> {
     let state = Arc::new(load(&config)?);
-    let grpc_listener = bind(config.grpc_addr, "gRPC").await?;
-    let http_listener = bind(config.http_addr, "HTTP").await?;
-    let grpc_addr = grpc_listener
-        .local_addr()
-        .map_err(|e| Error::io("gRPC socket", e))?;
-    let http_addr = http_listener
-        .local_addr()
-        .map_err(|e| Error::io("HTTP socket", e))?;
+    let security = Arc::new(Security::load(&config.security)?);
+    let grpc_listener = security.grpc_incoming(bind(config.grpc_addr, "gRPC").await?)?;
+    let http_listener = security.http_incoming(bind(config.http_addr, "HTTP").await?)?;
+    let grpc_addr = grpc_listener.local_addr();
+    let http_addr = http_listener.local_addr();
 
     let (health, health_service) = tonic_health::server::health_reporter();
     health
@@ -43,21 +42,30 @@ pub async fn serve(config: ServerConfig) -> Result<()> {
     let gestures = GestureServiceServer::new(GrpcService::new(state.clone()))
         .max_decoding_message_size(limit)
         .max_encoding_message_size(usize::MAX);
-
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
     let stopped = |mut rx: tokio::sync::watch::Receiver<bool>| async move {
         let _ = rx.wait_for(|s| *s).await;
     };
     let grpc = tonic::transport::Server::builder()
-        .add_service(health_service)
-        .add_service(reflection)
-        .add_service(gestures)
-        .serve_with_incoming_shutdown(
-            tokio_stream::wrappers::TcpListenerStream::new(grpc_listener),
-            stopped(stop_rx.clone()),
-        );
-    let http = axum::serve(http_listener, super::http::router(state.clone()))
-        .with_graceful_shutdown(stopped(stop_rx.clone()));
+        .add_service(InterceptedService::new(
+            reflection,
+            security.grpc_interceptor(),
+        ))
+        .add_service(InterceptedService::new(
+            gestures,
+            security.grpc_interceptor(),
+        ));
+    let grpc = if security.grpc_health_open() {
+        grpc.add_service(health_service)
+    } else {
+        grpc.add_service(InterceptedService::new(
+            health_service,
+            security.grpc_interceptor(),
+        ))
+    }
+    .serve_with_incoming_shutdown(grpc_listener.into_stream(), stopped(stop_rx.clone()));
+    let router = security.http_router(super::http::router(state.clone()));
+    let http = axum::serve(http_listener, router).with_graceful_shutdown(stopped(stop_rx.clone()));
     let grpc = tokio::spawn(grpc);
     let http = tokio::spawn(async move { http.await });
 
@@ -67,13 +75,20 @@ pub async fn serve(config: ServerConfig) -> Result<()> {
         .set_serving::<GestureServiceServer<GrpcService>>()
         .await;
     let shutdown = shutdown_signal();
+    security.reload_on_sighup()?;
     // Tests and scripts read the bound addresses from this line.
     println!("qpgesture serving: grpc={grpc_addr} http={http_addr}");
     let _ = std::io::stdout().flush();
     tracing::info!(
-        "serving {} database(s) (default {:?}) on gRPC {grpc_addr} and HTTP {http_addr}",
+        "serving {} database(s) (default {:?}) on gRPC {grpc_addr} and HTTP {http_addr} ({}, {})",
         state.databases.len(),
-        state.default_database
+        state.default_database,
+        if security.tls() { "TLS" } else { "no TLS" },
+        if security.keys_enabled() {
+            "API keys"
+        } else {
+            "no API keys"
+        },
     );
 
     shutdown.await;

@@ -6,18 +6,20 @@
 //! `{"type":"word","text":..,"start":..,"end":..}`, then `{"type":"end"}`. The server sends text
 //! frames `{"type":"header"|"step"|"warning"|"end", ...}` mirroring `StreamResponse`, and closes
 //! with 1000 after the end; on an error it sends `{"type":"error","code":KIND,"message":..}` and
-//! closes with the kind's close code (`errors::ws_close_code`). A full server answers the
-//! upgrade with HTTP 429.
+//! closes with the kind's close code (`errors::ws_close_code`). A full server, or a key with
+//! all its streams open, answers the upgrade with HTTP 429; a database the key may not use
+//! closes with 1008.
 
 pub mod messages;
 
+use super::auth::{Access, Guarded, KeyPermit, WS_PROTOCOL};
 use super::convert;
 use super::driver::{self, Inbound, Outbound};
 use super::errors::{kind_name, ws_close_code};
 use super::state::{AppState, StreamPermit};
 use crate::{Error, Result};
 use axum::extract::ws::{CloseFrame, Message, WebSocket, WebSocketUpgrade};
-use axum::extract::State;
+use axum::extract::{Extension, State};
 use axum::response::Response;
 use futures::{SinkExt, StreamExt};
 use messages::ServerMessage;
@@ -30,8 +32,13 @@ use tokio::sync::mpsc;
 /// connection, and the client could lose the last messages.
 const CLOSE_WAIT: Duration = Duration::from_secs(2);
 
-pub async fn stream(ws: WebSocketUpgrade, State(state): State<Arc<AppState>>) -> Response {
-    let permit = match state.admit("ws") {
+pub async fn stream(
+    ws: WebSocketUpgrade,
+    State(state): State<Arc<AppState>>,
+    Extension(access): Extension<Access>,
+) -> Response {
+    let permits = access.admit().and_then(|key| Ok((key, state.admit("ws")?)));
+    let (key_permit, permit) = match permits {
         Ok(p) => p,
         Err(e) => {
             state.metrics.error(e.kind());
@@ -39,18 +46,26 @@ pub async fn stream(ws: WebSocketUpgrade, State(state): State<Arc<AppState>>) ->
         }
     };
     let limit = state.limits.max_message_bytes;
-    ws.max_message_size(limit)
+    // A browser offering its key as a subprotocol gets this one back (see `auth`).
+    ws.protocols([WS_PROTOCOL])
+        .max_message_size(limit)
         .max_frame_size(limit)
-        .on_upgrade(move |socket| serve(state, permit, socket))
+        .on_upgrade(move |socket| serve(state, (permit, access, key_permit), socket))
 }
 
-async fn serve(state: Arc<AppState>, permit: StreamPermit, socket: WebSocket) {
+async fn serve(
+    state: Arc<AppState>,
+    (permit, access, key_permit): (StreamPermit, Access, KeyPermit),
+    socket: WebSocket,
+) {
     let (mut sink, mut source) = socket.split();
     let (tx, rx) = mpsc::channel(state.limits.output_queue.max(1));
     let limit = state.limits.max_message_bytes;
     let inbound = Box::pin(
         (&mut source).filter_map(move |m| std::future::ready(inbound(m, limit).transpose())),
     );
+    let default = state.default_database.clone();
+    let inbound = Guarded::new(inbound, access, key_permit, default);
     let timeout = state.limits.slow_reader_timeout;
     tokio::join!(
         driver::drive(state.clone(), permit, inbound, tx),
