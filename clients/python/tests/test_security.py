@@ -110,9 +110,11 @@ CONFIG = pb.StreamRequest(config=pb.StreamConfig(sample_rate=16000, encoding=pb.
 
 
 def held_open(release: threading.Event):
-    """A stream's requests: the config, then nothing until `release`, then the end."""
+    """A stream's requests: the config, then nothing until `release`, then a second of silence
+    and the end."""
     yield CONFIG
     release.wait(60)
+    yield pb.StreamRequest(audio=pb.AudioChunk(data=bytes(32000)))
     yield pb.StreamRequest(end=pb.EndOfStream())
 
 
@@ -144,7 +146,7 @@ def test_a_key_streams_and_past_its_quota_is_resource_exhausted(secure):
         assert code == grpc.StatusCode.RESOURCE_EXHAUSTED, details
         assert '"one"' in details
         # Another key is not held back by it.
-        other = s.StreamGestures(iter([CONFIG]), metadata=auth(secure["keys"]["full"]))
+        other = s.StreamGestures(held_open(threading.Event()), metadata=auth(secure["keys"]["full"]))
         assert next(other).HasField("header")
         other.cancel()
     finally:
