@@ -3,7 +3,9 @@
 //! (tokio-rustls, tokio-tungstenite): no key or a wrong key gets 401, a key past its quota 429,
 //! a database the key may not use a 1008 close, a foreign page's WebSocket 403; SIGHUP swaps
 //! the certificate for new connections while an open stream runs on; with a client CA a
-//! client without a certificate is refused; and no key appears in the server's log.
+//! client without a certificate is refused; no key appears in the server's log; and a
+//! connection stalled before its TLS handshake ends, or after it before its HTTP headers or
+//! HTTP/2 preface, is closed.
 //! Skipped with a note when setup has not made the default models.
 
 mod skip;
@@ -563,6 +565,79 @@ async fn mutual_tls_refuses_a_client_without_a_certificate() {
         https_get(server.http, &with, "/healthz", &[])
             .await
             .unwrap(),
+        200
+    );
+}
+
+/// Whether the server closes `s` within `within` (reads until EOF or an error).
+async fn closed_within<S: tokio::io::AsyncRead + Unpin>(s: &mut S, within: Duration) -> bool {
+    let read = async {
+        let mut buf = [0u8; 1024];
+        loop {
+            match s.read(&mut buf).await {
+                Ok(0) | Err(_) => return,
+                Ok(_) => {}
+            }
+        }
+    };
+    tokio::time::timeout(within, read).await.is_ok()
+}
+
+/// Both deadlines hold over TLS on both ports: a connection that never finishes its TLS
+/// handshake is closed by the handshake deadline, and one that finishes it but never sends its
+/// HTTP/1 request head (HTTP port) or HTTP/2 preface (gRPC port) by the header deadline.
+#[tokio::test]
+#[ignore = "needs the text encoder and default database made by scripts/setup.sh"]
+async fn tls_connections_that_stall_before_or_after_the_handshake_are_closed() {
+    if !speech_common::defaults_present() {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("temp dir");
+    let pki = Pki::new();
+    let (cert, key) = pki.leaf(dir.path(), "server", &["localhost"]);
+    let server = Server::start(
+        &[
+            "--tls-cert",
+            cert.to_str().unwrap(),
+            "--tls-key",
+            key.to_str().unwrap(),
+            "--tls-handshake-timeout-seconds",
+            "1",
+            "--header-timeout-seconds",
+            "1",
+        ],
+        &dir.path().join("server.log"),
+    );
+    // Far beyond both deadlines: without them these connections would stay open.
+    let within = Duration::from_secs(30);
+    for (port, addr) in [("HTTP", server.http), ("gRPC", server.grpc)] {
+        let mut silent = TcpStream::connect(addr).await.expect("connect");
+        assert!(
+            closed_within(&mut silent, within).await,
+            "a {port} connection without a TLS handshake stayed open"
+        );
+    }
+    let http1 = client_config(&pki.ca, None);
+    let mut no_head = tls_connect(server.http, &http1)
+        .await
+        .expect("TLS handshake");
+    assert!(
+        closed_within(&mut no_head, within).await,
+        "a TLS connection without request headers stayed open"
+    );
+    let mut h2 = (*http1).clone();
+    h2.alpn_protocols = vec![b"h2".to_vec()];
+    let mut no_preface = tls_connect(server.grpc, &Arc::new(h2))
+        .await
+        .expect("TLS handshake (gRPC)");
+    assert!(
+        closed_within(&mut no_preface, within).await,
+        "a TLS connection without the HTTP/2 preface stayed open"
+    );
+    assert_eq!(
+        https_get(server.http, &http1, "/healthz", &[])
+            .await
+            .expect("a request after them"),
         200
     );
 }

@@ -1,8 +1,8 @@
 //! Accepting connections, in plain TCP or TLS, for both ports. With TLS each handshake runs in
 //! its own task, within a deadline and a bound on handshakes at once, so that a slow or silent
 //! client holds up no one; finished connections wait in a bounded queue for the server.
-//! [`Incoming`] is an `axum::serve::Listener` (HTTP) and, through [`Incoming::into_stream`], the
-//! incoming stream tonic takes (gRPC).
+//! [`Incoming::accept`] feeds the HTTP port's accept loop (`conn::serve_http`), and
+//! [`Incoming::into_stream`] is the incoming stream tonic takes (gRPC).
 
 use super::tls::TlsConfig;
 use std::io;
@@ -145,23 +145,6 @@ impl Incoming {
             let (conn, _) = incoming.accepted.recv().await?;
             Some((Ok(conn), incoming))
         })
-    }
-}
-
-impl axum::serve::Listener for Incoming {
-    type Io = Connection;
-    type Addr = SocketAddr;
-
-    async fn accept(&mut self) -> (Connection, SocketAddr) {
-        match Incoming::accept(self).await {
-            Ok(c) => c,
-            // The accepting task ended (it only does once this is dropped): nothing more comes.
-            Err(_) => std::future::pending().await,
-        }
-    }
-
-    fn local_addr(&self) -> io::Result<SocketAddr> {
-        Ok(self.local_addr)
     }
 }
 

@@ -9,11 +9,13 @@
 //! it has, and the output says so.
 
 use super::format::format_frames;
+use super::limits::{InputLimits, WordBudget};
 use super::pcm::{decode, Encoding};
 use super::served::ServedDatabase;
 use crate::corpus::resample::StreamResampler;
 use crate::corpus::{Word, SAMPLE_RATE};
 use crate::engine::{frames_for, EngineConfig, StepEngine, StepRecord};
+use crate::error::echo;
 use crate::matching::matcher::{AudioMetric, Controls};
 use crate::retarget::{Retargeter, Rig};
 use crate::{Error, Result};
@@ -60,17 +62,15 @@ pub struct StreamSettings {
     pub expect_words: bool,
     /// The rig frames are retargeted to; `None` for the database's own skeleton.
     pub target: Option<Arc<Rig>>,
+    /// The lowest sample rate, the longest word, the most words in a context.
+    pub input: InputLimits,
 }
 
 impl StreamSettings {
     /// Refuses settings no stream can run with.
     pub fn check(&self) -> Result<()> {
-        if self.sample_rate == 0 || self.sample_rate > MAX_SAMPLE_RATE {
-            return Err(Error::invalid(format!(
-                "sample rate {} Hz: must be 1 to {MAX_SAMPLE_RATE} Hz",
-                self.sample_rate
-            )));
-        }
+        self.input
+            .check_sample_rate(self.sample_rate, MAX_SAMPLE_RATE)?;
         if self.channels == 0 || self.channels > MAX_CHANNELS {
             return Err(Error::invalid(format!(
                 "{} channels: must be 1 to {MAX_CHANNELS}",
@@ -165,6 +165,8 @@ pub struct Session {
     engine: StepEngine<'static>,
     /// Retargets quaternion frames to the stream's target rig.
     retarget: Option<Retargeter>,
+    /// Refuses words too long or too dense for a context.
+    words: WordBudget,
     /// Steps before this one had their settled contexts handed out by `contexts_to_embed`.
     contexts_handed_until: u64,
     /// Source-rate samples received.
@@ -225,6 +227,7 @@ impl Session {
             retarget,
             resampler: StreamResampler::new(settings.sample_rate, SAMPLE_RATE)?,
             engine,
+            words: WordBudget::new(settings.input, served.plan.text_radius()),
             contexts_handed_until: 0,
             samples_in: 0,
             last_word_start: f64::NEG_INFINITY,
@@ -339,29 +342,34 @@ impl Session {
         self.check_open()?;
         if !(word.start.is_finite() && word.end.is_finite()) || word.start < 0.0 {
             return Err(Error::invalid(format!(
-                "word {:?}: start and end must be finite seconds ≥ 0",
-                word.text
+                "word {}: start and end must be finite seconds ≥ 0",
+                echo(&word.text)
             )));
         }
         if word.start < self.last_word_start {
             return Err(Error::invalid(format!(
-                "word {:?} starts at {} s, before the previous word ({} s): words must come in order of start",
-                word.text, word.start, self.last_word_start
+                "word {} starts at {} s, before the previous word ({} s): words must come in order of start",
+                echo(&word.text), word.start, self.last_word_start
             )));
         }
-        let lead = word.start - self.audio_seconds();
+        let lead = word.end - self.audio_seconds();
         if lead > self.settings.max_word_lead_seconds {
             return Err(Error::invalid(format!(
-                "word {:?} starts at {} s, {lead:.1} s past the audio received (at most {} s ahead)",
-                word.text, word.start, self.settings.max_word_lead_seconds
+                "word {} ends at {} s, {lead:.1} s past the audio received (at most {} s ahead)",
+                echo(&word.text),
+                word.end,
+                self.settings.max_word_lead_seconds
             )));
         }
         if word.end < word.start {
             return Err(Error::invalid(format!(
-                "word {:?} ends at {} s, before it starts at {} s",
-                word.text, word.end, word.start
+                "word {} ends at {} s, before it starts at {} s",
+                echo(&word.text),
+                word.end,
+                word.start
             )));
         }
+        self.words.admit(&word)?;
         self.last_word_start = word.start;
         self.stats.words += 1;
         let mut out = Vec::new();
@@ -371,8 +379,8 @@ impl Session {
             out.push(Output::Warning {
                 code: "word_dropped",
                 message: format!(
-                    "word {:?} at {start} s arrived after the steps it belongs to were matched",
-                    word.text
+                    "word {} at {start} s arrived after the steps it belongs to were matched",
+                    echo(&word.text)
                 ),
             });
         } else {
