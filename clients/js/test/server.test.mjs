@@ -41,7 +41,7 @@ describe('the JavaScript client against a server', { skip: why ?? false, timeout
     assert.equal(kinds.at(-1), 'end');
     assert.ok(session.steps.length >= 8);
     const bvh = toBvh(session.header, session.contiguousFrames());
-    const response = await fetch(`${server.url}/v1/generate?seed=5`, { method: 'POST', body: readFileSync(take.wav) });
+    const response = await fetch(`${server.url}/v1/generate?seed=5`, { method: 'POST', headers: { 'Content-Type': 'audio/wav' }, body: readFileSync(take.wav) });
     const expected = await response.text();
     const [a, b] = [motion(bvh), motion(expected)];
     assert.equal(a.length, b.length);
