@@ -12,9 +12,8 @@ use qpgesture::motion::{bvh, Quat};
 use qpgesture::server::proto as pb;
 use qpgesture::server::proto::gesture_service_client::GestureServiceClient;
 use serde_json::{json, Value};
-use server_common::{http, Server, Take};
+use server_common::{http, read_until_close, Server, Take, Ws};
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 use tokio_stream::wrappers::ReceiverStream;
 use tokio_tungstenite::tungstenite::Message;
 
@@ -200,9 +199,6 @@ async fn a_grpc_stream_with_a_target_gives_the_frames_of_generate_target() {
     assert_eq!(status.code(), tonic::Code::InvalidArgument, "{status:?}");
 }
 
-type Ws =
-    tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
-
 /// Sends `config` (and, when `audio` is not empty, the audio and the end); the server's
 /// messages and its close code.
 async fn ws_stream(server: &Server, config: Value, audio: &[u8]) -> (Vec<Value>, Option<u16>) {
@@ -220,21 +216,7 @@ async fn ws_stream(server: &Server, config: Value, audio: &[u8]) -> (Vec<Value>,
             .await
             .expect("end");
     }
-    let mut messages = Vec::new();
-    let read = async {
-        while let Some(m) = ws.next().await {
-            match m.expect("read") {
-                Message::Text(t) => messages.push(serde_json::from_str(t.as_str()).expect("JSON")),
-                Message::Close(frame) => return frame.map(|f| u16::from(f.code)),
-                _ => {}
-            }
-        }
-        None
-    };
-    let close = tokio::time::timeout(Duration::from_secs(120), read)
-        .await
-        .expect("in time");
-    (messages, close)
+    read_until_close(&mut ws).await
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

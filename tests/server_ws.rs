@@ -10,12 +10,9 @@ mod speech_common;
 
 use futures::{SinkExt, StreamExt};
 use serde_json::{json, Value};
-use server_common::{expected, setup_present, Server, Take};
+use server_common::{expected, read_until_close, setup_present, Server, Take, Ws};
 use std::time::Duration;
 use tokio_tungstenite::tungstenite::Message;
-
-type Ws =
-    tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
 
 const SEED: u64 = 11;
 
@@ -50,20 +47,7 @@ impl Received {
 }
 
 async fn receive(ws: &mut Ws) -> Received {
-    let mut messages = Vec::new();
-    let read = async {
-        while let Some(m) = ws.next().await {
-            match m.expect("read") {
-                Message::Text(t) => messages.push(serde_json::from_str(t.as_str()).expect("JSON")),
-                Message::Close(frame) => return frame.map(|f| u16::from(f.code)),
-                _ => {}
-            }
-        }
-        None
-    };
-    let close = tokio::time::timeout(Duration::from_secs(120), read)
-        .await
-        .expect("the server closed the stream in time");
+    let (messages, close) = read_until_close(ws).await;
     Received { messages, close }
 }
 

@@ -292,3 +292,29 @@ pub fn expected(take: &Take, words: bool, seed: u64) -> Expected {
         frames: g.frames.len(),
     }
 }
+
+/// A WebSocket client connection to the server.
+pub type Ws =
+    tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
+
+/// The server's text messages (as JSON) until it closes the WebSocket, and its close code;
+/// within 120 s.
+pub async fn read_until_close(ws: &mut Ws) -> (Vec<serde_json::Value>, Option<u16>) {
+    use futures::StreamExt;
+    use tokio_tungstenite::tungstenite::Message;
+    let mut messages = Vec::new();
+    let read = async {
+        while let Some(m) = ws.next().await {
+            match m.expect("read") {
+                Message::Text(t) => messages.push(serde_json::from_str(t.as_str()).expect("JSON")),
+                Message::Close(frame) => return frame.map(|f| u16::from(f.code)),
+                _ => {}
+            }
+        }
+        None
+    };
+    let close = tokio::time::timeout(Duration::from_secs(120), read)
+        .await
+        .expect("the server closed the stream in time");
+    (messages, close)
+}
