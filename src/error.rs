@@ -21,6 +21,12 @@ pub enum ErrorKind {
     Exhausted,
     /// A time limit passed (an idle stream).
     TimedOut,
+    /// The caller did not say who it is, or is no one the server knows.
+    Unauthenticated,
+    /// The caller is known but may not use what it asked for.
+    PermissionDenied,
+    /// The caller has used up its own share (its concurrent streams), not the server's.
+    QuotaExceeded,
     /// A request or message larger than the limit.
     TooLarge,
     /// The peer broke its transport's protocol (a malformed WebSocket frame).
@@ -61,6 +67,12 @@ pub enum Error {
     #[error("{0}")]
     TimedOut(String),
     #[error("{0}")]
+    Unauthenticated(String),
+    #[error("{0}")]
+    PermissionDenied(String),
+    #[error("{0}")]
+    QuotaExceeded(String),
+    #[error("{0}")]
     TooLarge(String),
     #[error("{0}")]
     Protocol(String),
@@ -82,6 +94,9 @@ impl Error {
             Error::Unavailable(m) => Error::Unavailable(format!("{what}: {m}")),
             Error::Exhausted(m) => Error::Exhausted(format!("{what}: {m}")),
             Error::TimedOut(m) => Error::TimedOut(format!("{what}: {m}")),
+            Error::Unauthenticated(m) => Error::Unauthenticated(format!("{what}: {m}")),
+            Error::PermissionDenied(m) => Error::PermissionDenied(format!("{what}: {m}")),
+            Error::QuotaExceeded(m) => Error::QuotaExceeded(format!("{what}: {m}")),
             Error::TooLarge(m) => Error::TooLarge(format!("{what}: {m}")),
             Error::Protocol(m) => Error::Protocol(format!("{what}: {m}")),
             Error::Internal(m) => Error::Internal(format!("{what}: {m}")),
@@ -102,6 +117,9 @@ impl Error {
             Error::Unavailable(_) => ErrorKind::Unavailable,
             Error::Exhausted(_) => ErrorKind::Exhausted,
             Error::TimedOut(_) => ErrorKind::TimedOut,
+            Error::Unauthenticated(_) => ErrorKind::Unauthenticated,
+            Error::PermissionDenied(_) => ErrorKind::PermissionDenied,
+            Error::QuotaExceeded(_) => ErrorKind::QuotaExceeded,
             Error::TooLarge(_) => ErrorKind::TooLarge,
             Error::Protocol(_) => ErrorKind::Protocol,
             Error::Internal(_) => ErrorKind::Internal,

@@ -3,6 +3,7 @@
 //! for), and the gRPC port's connections must send the HTTP/2 preface within a deadline
 //! ([`HandshakeDeadline`]). A connection that never finishes either is closed.
 
+use super::listen::Incoming;
 use super::state::AppState;
 use crate::{Error, Result};
 use hyper_util::rt::{TokioIo, TokioTimer};
@@ -14,7 +15,6 @@ use std::sync::Arc;
 use std::task::{Context, Poll};
 use std::time::Duration;
 use tokio::io::{AsyncRead, AsyncWrite, ReadBuf};
-use tokio::net::TcpListener;
 
 /// The bytes of an HTTP/2 client's opening: the 24-byte preface and its SETTINGS frame's
 /// 9-byte header.
@@ -92,9 +92,11 @@ impl<T: tonic::transport::server::Connected> tonic::transport::server::Connected
 }
 
 /// Serves `router` over HTTP/1 (with WebSocket upgrades) on `listener` until `stop` resolves,
-/// then lets the open connections finish their requests and returns when they have.
+/// then lets the open connections finish their requests and returns when they have. With TLS,
+/// `listener` hands over connections whose handshake is done (within its own deadline), so the
+/// header deadline counts from there.
 pub async fn serve_http(
-    listener: TcpListener,
+    mut listener: Incoming,
     router: axum::Router,
     state: Arc<AppState>,
     stop: impl Future<Output = ()>,
@@ -102,17 +104,18 @@ pub async fn serve_http(
     let header_timeout = state.limits.header_timeout;
     let (closing_tx, closing_rx) = tokio::sync::watch::channel(false);
     let mut connections = tokio::task::JoinSet::new();
+    let mut ended = None;
     tokio::pin!(stop);
     loop {
         let (stream, _) = tokio::select! {
             () = &mut stop => break,
             accepted = listener.accept() => match accepted {
                 Ok(a) => a,
+                // The accepting task (which retries its own accept errors) has ended: nothing
+                // more will come; finish the open connections and report it.
                 Err(e) => {
-                    // Out of file descriptors and the like: wait a little, keep serving.
-                    tracing::warn!("accepting an HTTP connection: {e}");
-                    tokio::time::sleep(Duration::from_millis(50)).await;
-                    continue;
+                    ended = Some(e);
+                    break;
                 }
             },
         };
@@ -148,5 +151,8 @@ pub async fn serve_http(
     while let Some(r) = connections.join_next().await {
         r.map_err(|e| Error::Internal(format!("HTTP connection task: {e}")))?;
     }
-    Ok(())
+    match ended {
+        Some(e) => Err(Error::Internal(format!("accepting HTTP connections: {e}"))),
+        None => Ok(()),
+    }
 }

@@ -1,6 +1,7 @@
 //! The HTTP front end (axum): health, readiness, metrics, `/v1/info`, `POST /v1/generate`,
 //! the WebSocket stream at `/v1/stream` (see `ws`) and the browser page at `/` (see `page`).
 
+use super::auth::Access;
 use super::convert;
 use super::errors::{http_status, kind_name};
 use super::generate::{generate, GenerateJob};
@@ -10,7 +11,7 @@ use crate::retarget::OutputKind;
 use crate::{Error, Result};
 use axum::body::Body;
 use axum::extract::rejection::QueryRejection;
-use axum::extract::{Query, State};
+use axum::extract::{Extension, Query, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
@@ -170,6 +171,7 @@ struct GenerateJsonResponse {
 /// arrive within the body timeout (else 408); another content type gets 415.
 async fn generate_handler(
     State(state): State<Arc<AppState>>,
+    Extension(access): Extension<Access>,
     query: std::result::Result<Query<GenerateQuery>, QueryRejection>,
     headers: HeaderMap,
     body: Body,
@@ -182,7 +184,7 @@ async fn generate_handler(
         });
         return (StatusCode::UNSUPPORTED_MEDIA_TYPE, Json(body)).into_response();
     };
-    match generate_response(&state, query, kind, &headers, body).await {
+    match generate_response(&state, &access, query, kind, &headers, body).await {
         Ok(r) => r,
         Err(e) => error_response(&e),
     }
@@ -252,6 +254,7 @@ async fn read_body(
 
 async fn generate_response(
     state: &Arc<AppState>,
+    access: &Access,
     query: std::result::Result<Query<GenerateQuery>, QueryRejection>,
     kind: BodyKind,
     headers: &HeaderMap,
@@ -312,7 +315,7 @@ async fn generate_response(
             target: query.target.unwrap_or_default(),
         }
     };
-    let mut result = generate(state, job, "http").await?;
+    let mut result = generate(state, access, job, "http").await?;
     if let Some(bytes) = result.file.take() {
         let content_type = match file {
             Some(OutputKind::Glb) => "model/gltf-binary",
