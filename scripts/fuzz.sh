@@ -66,9 +66,11 @@ else
   done
 fi
 
-echo "==> building the fuzz targets (cargo +nightly fuzz build)"
+# 16 codegen units instead of cargo-fuzz's 1, and fuzz/Cargo.toml's low optimisation levels: a
+# cold build in about a third of the time, for somewhat fewer executions per second.
+echo "==> building the fuzz targets (cargo +nightly fuzz build --codegen-units 16)"
 start=$(date +%s)
-nice -n 19 cargo +nightly fuzz build --target-dir "$target_dir"
+nice -n 19 cargo +nightly fuzz build --codegen-units 16 --target-dir "$target_dir"
 echo "built in $(( $(date +%s) - start )) s"
 
 # The session target's database: one 8-second take of the synthetic speaker built with the

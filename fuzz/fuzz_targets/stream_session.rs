@@ -113,7 +113,9 @@ fn check_ending(outputs: &[Result<Outbound>]) {
     }
 }
 
-fuzz_target!(|data: &[u8]| {
+// The models and database load before the first input (libFuzzer's initialisation), so that
+// their loading does not count against the first input's timeout.
+fuzz_target!(init: { server(); }, |data: &[u8]| {
     let server = server();
     let inbound = requests(data);
     let state = server.state.clone();
