@@ -174,10 +174,18 @@ pub async fn http(
         head.push_str(&format!("Content-Type: {t}\r\n"));
     }
     head.push_str("\r\n");
-    s.write_all(head.as_bytes()).await.expect("write");
-    s.write_all(body).await.expect("write");
+    // A server may answer (413, 415, 401) from the head and close before the body is written,
+    // as HTTP/1.1 allows; the client then reads the answer that is already on its way.
+    if let Err(e) = s.write_all(head.as_bytes()).await {
+        assert!(closed_early(&e), "write: {e}");
+    }
+    if let Err(e) = s.write_all(body).await {
+        assert!(closed_early(&e), "write: {e}");
+    }
     let mut raw = Vec::new();
-    s.read_to_end(&mut raw).await.expect("read");
+    if let Err(e) = s.read_to_end(&mut raw).await {
+        assert!(closed_early(&e) && !raw.is_empty(), "read: {e}");
+    }
     let split = raw
         .windows(4)
         .position(|w| w == b"\r\n\r\n")
@@ -205,6 +213,14 @@ pub async fn http(
         headers,
         body,
     }
+}
+
+/// The peer closed (or reset) the connection: what a server that answered early does.
+fn closed_early(e: &std::io::Error) -> bool {
+    matches!(
+        e.kind(),
+        std::io::ErrorKind::BrokenPipe | std::io::ErrorKind::ConnectionReset
+    )
 }
 
 fn dechunk(mut b: &[u8]) -> Vec<u8> {
