@@ -67,7 +67,7 @@ pub struct ControlArgs {
     pub audio_weight: f32,
     #[arg(long, default_value_t = 1.0)]
     pub text_weight: f32,
-    /// Weight of the frequency rank (the paper's 0.05).
+    /// Weight of the frequency rank (0.05, as in the authors' code; the paper gives no value).
     #[arg(long, default_value_t = DEFAULT_FREQUENCY_WEIGHT)]
     pub frequency_weight: f32,
     /// Take the k-th best candidate of each modality (0: the best).

@@ -24,7 +24,7 @@ pub struct GenerateArgs {
     /// match on audio only.
     #[arg(long)]
     pub words: Option<PathBuf>,
-    /// The motion database [default: the embedded default, models/default/synthetic.qpgdb, or
+    /// The motion database [default: the default database, models/default/synthetic.qpgdb, or
     /// QPGESTURE_DB].
     #[arg(long)]
     pub db: Option<PathBuf>,

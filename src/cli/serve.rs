@@ -28,7 +28,8 @@ pub struct ServeArgs {
     pub http_addr: SocketAddr,
     /// A database to serve, `NAME=FILE`, or `NAME=FILE@MODELS_DIR` when it was built with other
     /// models than `--models`; repeatable (environment: comma-separated). Without any, the
-    /// embedded default database is served as `default`.
+    /// default database (models/default/synthetic.qpgdb of the source tree, or QPGESTURE_DB) is
+    /// served as `default`.
     #[arg(long = "db", env = "QPGESTURE_DATABASES", value_delimiter = ',')]
     pub databases: Vec<String>,
     /// A custom rig streams may retarget to, `NAME=FILE` (a .vrm, a .glb/.gltf or .bvh

@@ -1,4 +1,4 @@
-//! Where the embedded default database lives.
+//! Where the default database lives: a file the binary finds by path, not bytes inside it.
 
 use std::path::PathBuf;
 

@@ -110,7 +110,7 @@ pub struct Controls {
     /// All must hold for a code.
     pub heights: Vec<HeightConstraint>,
     pub weights: ModalityWeights,
-    /// Scales the frequency rank (paper: 0.05).
+    /// Scales the frequency rank (the authors' code: 0.05; the paper gives no value).
     pub frequency_weight: f32,
     /// Take the k-th best candidate of each modality (0 = best).
     pub candidate_rank: usize,

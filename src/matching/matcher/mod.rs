@@ -58,7 +58,7 @@ pub const PHASE_DIM: usize = 16;
 pub const N_PHASE: usize = 8;
 /// Frames the two phase windows are offset by at the join (see [`phase_distance`]).
 pub const N_STRIDE: usize = 3;
-/// The paper's frequency weight.
+/// The frequency weight of the authors' code (the paper names the score but gives no weight).
 pub const DEFAULT_FREQUENCY_WEIGHT: f32 = 0.05;
 /// The longest per-position velocity [`MatchData`] may carry (one motion frame).
 pub const MAX_VELOCITY_DIM: usize = crate::motion::FRAME_DIM;
