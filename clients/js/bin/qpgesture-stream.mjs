@@ -3,6 +3,8 @@
 // writes the gestures as a BVH file. Node 20 needs --experimental-websocket; Node 22 does not.
 //   qpgesture-stream --wav speech.wav [--words speech.TextGrid] [--server http://localhost:8080]
 //                    [--database NAME] [--seed N] [--target RIG] [--realtime] --out gestures.bvh
+// A server with API keys takes the key from $QPGESTURE_API_KEY (or --api-key KEY, which other
+// users of the machine can read in the process list).
 import { readFileSync, writeFileSync } from 'node:fs';
 import { parseArgs } from 'node:util';
 import { GestureStream, Session, feedWav, parseTranscript, parseWav, toBvh, wavConfig } from '../src/index.js';
@@ -12,6 +14,7 @@ const { values } = parseArgs({
     wav: { type: 'string' },
     words: { type: 'string' },
     server: { type: 'string', default: 'http://localhost:8080' },
+    'api-key': { type: 'string' },
     database: { type: 'string', default: '' },
     seed: { type: 'string', default: '0' },
     target: { type: 'string', default: '' },
@@ -21,9 +24,12 @@ const { values } = parseArgs({
   },
 });
 if (values.help || !values.wav || !values.out) {
-  console.error('usage: qpgesture-stream --wav FILE [--words FILE] [--server URL] [--database NAME] [--seed N] [--target RIG] [--realtime] --out FILE.bvh');
+  console.error('usage: qpgesture-stream --wav FILE [--words FILE] [--server URL] [--api-key KEY] [--database NAME] [--seed N] [--target RIG] [--realtime] --out FILE.bvh');
+  console.error('  the API key of a server that wants one: $QPGESTURE_API_KEY, or --api-key');
   process.exit(values.help ? 0 : 2);
 }
+// An empty variable is no key, as an unset one.
+const apiKey = values['api-key'] ?? (process.env.QPGESTURE_API_KEY || null);
 
 try {
   const wav = parseWav(readFileSync(values.wav));
@@ -36,7 +42,7 @@ try {
     frameFormat: 'FRAME_FORMAT_QUATERNIONS',
     withoutWords: words.length === 0,
   };
-  const stream = await GestureStream.open(values.server, config);
+  const stream = await GestureStream.open(values.server, config, { apiKey });
   const session = new Session();
   const feeding = feedWav(stream, wav, { words, realtime: values.realtime });
   for await (const message of stream) {

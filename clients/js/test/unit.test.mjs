@@ -1,7 +1,7 @@
 // The client's parsers and writers, without a server.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { parseTranscript, parseWav, quatToEuler, toBvh, parseSkeletonBvh, Session, streamUrl } from '../src/index.js';
+import { authHeaders, checkApiKey, parseTranscript, parseWav, quatToEuler, toBvh, parseSkeletonBvh, Session, streamUrl } from '../src/index.js';
 
 const LONG = `File type = "ooTextFile"
 Object class = "TextGrid"
@@ -192,4 +192,28 @@ test('a session keeps frames by index and notices gaps', () => {
   assert.throws(() => s.contiguousFrames(), /frame 3 never came/);
   assert.equal(streamUrl('http://h:8080'), 'ws://h:8080/v1/stream');
   assert.equal(streamUrl('https://h/x'), 'wss://h/v1/stream');
+});
+
+test('an API key is an HTTP token, refused otherwise without being echoed', () => {
+  assert.equal(checkApiKey(undefined), null);
+  assert.equal(checkApiKey(null), null);
+  const key = `qpg_${'0123456789abcdef'.repeat(4)}`;
+  assert.equal(checkApiKey(key), key);
+  assert.equal(checkApiKey("A-z.0_9~!#$%&'*+^`|"), "A-z.0_9~!#$%&'*+^`|");
+  assert.deepEqual(authHeaders(key), { authorization: `Bearer ${key}` });
+  assert.deepEqual(authHeaders(null), {});
+  const refused = (value, pattern) => assert.throws(() => checkApiKey(value), (e) => {
+    assert.equal(e.code, 'bad_api_key');
+    assert.match(e.message, pattern);
+    if (typeof value === 'string' && value.length > 2) assert.ok(!e.message.includes(value.trim()), e.message);
+    return true;
+  });
+  refused('', /empty/);
+  refused(42, /must be a string, not number/);
+  refused(`${key} `, new RegExp(`a space or line break at position ${key.length + 1} of ${key.length + 1}`));
+  refused(`${key}\n`, /a space or line break/);
+  refused('sk,second', /a character at position 3 of 9/);
+  refused('sk"quoted"', /a character at position 3/);
+  refused('ключ-key', /a character at position 1 of 8/);
+  assert.throws(() => authHeaders('a b'), /bad_api_key|cannot hold/);
 });
