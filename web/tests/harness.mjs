@@ -6,7 +6,7 @@ import { join } from 'node:path';
 import { chromium } from 'playwright-core';
 import { serverMissing } from './server.mjs';
 
-export { SHOTS, makeTake, startServer } from './server.mjs';
+export { SHOTS, addKey, makeTake, startServer } from './server.mjs';
 export const CHROMIUM = process.env.QPGESTURE_CHROMIUM ?? '/usr/bin/chromium';
 
 /** Why the browser tests cannot run here, or null. */

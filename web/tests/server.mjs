@@ -30,15 +30,17 @@ export function freePort() {
   });
 }
 
-/** `qpgesture serve` on free loopback ports; resolves once it prints that it is serving. */
-export async function startServer(extraArgs = []) {
+/** `qpgesture serve` on free loopback ports; resolves once it prints that it is serving. Its
+ * output goes to `logName` under SHOTS (the `log` of the result). */
+export async function startServer(extraArgs = [], { logName = 'server.log' } = {}) {
   const [http, grpc] = [await freePort(), await freePort()];
   mkdirSync(SHOTS, { recursive: true });
-  const log = createWriteStream(join(SHOTS, 'server.log'));
+  const logPath = join(SHOTS, logName);
+  const log = createWriteStream(logPath);
   const child = spawn(BINARY, ['serve', '--http-addr', `127.0.0.1:${http}`, '--grpc-addr', `127.0.0.1:${grpc}`, ...extraArgs], { cwd: REPO, stdio: ['ignore', 'pipe', 'pipe'] });
   child.stderr.pipe(log);
   await new Promise((ok, fail) => {
-    const timer = setTimeout(() => fail(new Error('the server did not start within 120 s (see target/page-tests/server.log)')), 120000);
+    const timer = setTimeout(() => fail(new Error(`the server did not start within 120 s (see ${logPath})`)), 120000);
     let out = '';
     child.stdout.on('data', (d) => {
       out += d;
@@ -50,7 +52,7 @@ export async function startServer(extraArgs = []) {
     });
     child.once('exit', (code) => {
       clearTimeout(timer);
-      fail(new Error(`the server exited with ${code} before serving (see target/page-tests/server.log)`));
+      fail(new Error(`the server exited with ${code} before serving (see ${logPath})`));
     });
   });
   // For work on the page: QPGESTURE_PAGE_FROM_DISK=1 puts web/scripts/dev-server.mjs in front,
@@ -65,6 +67,7 @@ export async function startServer(extraArgs = []) {
   }
   return {
     url,
+    log: logPath,
     async stop() {
       dev?.kill();
       if (child.exitCode !== null) return;
@@ -89,3 +92,11 @@ export function makeTake(dir, seconds = 10) {
   return { wav: join(out, wav), transcript: transcript ? join(out, transcript) : null };
 }
 
+
+/** A new API key in the key file `file` (made if missing) by `qpgesture keys add`, which prints
+ * it; `extra` are its flags (`--streams N`, `--databases A,B`). */
+export function addKey(file, name, ...extra) {
+  const r = spawnSync(BINARY, ['keys', 'add', '--file', file, '--name', name, ...extra], { encoding: 'utf8' });
+  if (r.status !== 0) throw new Error(`keys add failed: ${r.stderr}`);
+  return r.stdout.trim();
+}

@@ -10,17 +10,10 @@ import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { GestureStream, Session, StreamError, feedWav, fetchInfo, parseWav, wavConfig } from '../src/index.js';
-import { BINARY, makeTake, serverMissing, startServer } from '../../../web/tests/server.mjs';
+import { addKey, makeTake, serverMissing, startServer } from '../../../web/tests/server.mjs';
 
 const why = serverMissing() ?? (globalThis.WebSocket ? null : 'no global WebSocket (Node 20: run with --experimental-websocket)');
 if (why) console.log(`SKIP client API key tests: ${why}`);
-
-/** A new key in `file` (made if missing), as `qpgesture keys add` prints it. */
-function addKey(file, name, ...extra) {
-  const r = spawnSync(BINARY, ['keys', 'add', '--file', file, '--name', name, ...extra], { encoding: 'utf8' });
-  if (r.status !== 0) throw new Error(`keys add failed: ${r.stderr}`);
-  return r.stdout.trim();
-}
 
 const CONFIG = { sampleRate: 16000, encoding: 'PCM_S16LE', withoutWords: true };
 
@@ -37,7 +30,7 @@ describe('the JavaScript client against a server with API keys', { skip: why ?? 
     keys = { full: addKey(file, 'full'), one: addKey(file, 'one', '--streams', '1') };
     // A key of the same form that is in no key file.
     wrongKey = addKey(join(work, 'other-keys.txt'), 'elsewhere');
-    server = await startServer(['--api-keys', file]);
+    server = await startServer(['--api-keys', file], { logName: 'server-js-keys.log' });
   });
   after(async () => {
     await server?.stop();
