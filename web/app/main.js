@@ -5,7 +5,7 @@ import { Character } from './character.js';
 import { Avatar } from './avatar.js';
 import { MicrophoneError, playDelayed, startMicrophone } from './audio.js';
 import { Timeline, modalityColour } from './timeline.js';
-import { playbackMargin, settingsConfig, showDatabases } from './settings.js';
+import { apiKey, keepApiKey, markApiKey, playbackMargin, settingsConfig, showDatabases } from './settings.js';
 import { downloadBvh, downloadGlb } from './export.js';
 
 const $ = (id) => document.getElementById(id);
@@ -49,22 +49,41 @@ function banner(kind, text) {
   b.className = `banner ${kind}`;
   b.textContent = text;
   b.hidden = false;
-  if (kind === 'error') state.errors.push(text);
+  if (kind === 'error' || kind === 'key') state.errors.push(text);
 }
 
-/** A connection that failed: a full server refuses the upgrade (HTTP 429), which browsers only
- * report as a failure, so /v1/info tells which it was. */
-async function connectFailure(error) {
-  try {
-    const info = await fetchInfo(base);
-    if (info.activeStreams >= info.limits.maxStreams) {
-      return `The server is full (HTTP 429): ${info.activeStreams} of ${info.limits.maxStreams} streams are running. Try again in a moment.`;
-    }
-    if (!info.ready) return 'The server is starting or shutting down (not ready). Try again in a moment.';
-    return `The server refused the stream: ${error.message}`;
-  } catch {
-    return `Cannot reach the server at ${base}: is qpgesture serve running?`;
+/** What the client needs for this server: the key of the settings, if any. */
+const keyed = () => ({ apiKey: apiKey() });
+
+/** A key the server wants or refused, or one that cannot be a key (the client's codes). */
+const isKeyError = (e) => e instanceof StreamError && (e.code === 'unauthenticated' || e.code === 'bad_api_key');
+
+/** What to tell about a key error, the key field marked; the text never holds the key. */
+function keyText(e) {
+  markApiKey(true);
+  if (e.code === 'bad_api_key') return `The API key under Settings cannot be a key: ${e.message.replace(/^the API key /, 'it ')}.`;
+  return apiKey() === null
+    ? 'This server needs an API key (HTTP 401): enter it under Settings → API key.'
+    : 'The server refused the API key (HTTP 401): it is wrong or no longer valid. Check it under Settings → API key.';
+}
+
+/** A connection that failed. Browsers report a refused upgrade (401 for a key, 429 for a full
+ * server) only as a failure; the client asked /v1/info after it (`error.info`) to tell which. */
+function connectFailure(error) {
+  const info = error.info;
+  if (!info) return `Cannot reach the server at ${base}: is qpgesture serve running?`;
+  if (info.activeStreams >= info.limits.maxStreams) {
+    return `The server is full (HTTP 429): ${info.activeStreams} of ${info.limits.maxStreams} streams are running. Try again in a moment.`;
   }
+  if (!info.ready) return 'The server is starting or shutting down (not ready). Try again in a moment.';
+  return `The server refused the stream: ${apiKey() === null ? '' : 'the API key\'s streams may all be open (HTTP 429), or '}this page's origin is not allowed (HTTP 403).`;
+}
+
+/** A failure to open a stream as a banner's kind and text, and whether trying again may help. */
+function openFailure(e) {
+  if (isKeyError(e)) return { kind: 'key', text: keyText(e), retry: false };
+  if (e instanceof StreamError && e.code === 'connect_failed') return { kind: 'error', text: connectFailure(e), retry: true };
+  return { kind: 'error', text: e instanceof StreamError ? streamErrorText(e) : e.message, retry: false };
 }
 
 // ---- characters ----------------------------------------------------------------------------
@@ -110,13 +129,14 @@ function useBuiltIn() {
 /** Opens a stream only for its header, to show the database's skeleton before anyone speaks. */
 async function previewSkeleton() {
   try {
-    const stream = await GestureStream.open(base, { ...settingsConfig(), sampleRate: 16000, encoding: 'PCM_S16LE', withoutWords: true });
+    const stream = await GestureStream.open(base, { ...settingsConfig(), sampleRate: 16000, encoding: 'PCM_S16LE', withoutWords: true }, keyed());
     const header = await stream.next();
     // Leaving before any audio: the server drops the session (an end without audio is an error).
     stream.close();
     if (header?.type === 'header' && !state.run) showCharacter(header);
   } catch (e) {
-    banner('error', e instanceof StreamError && e.code === 'connect_failed' ? await connectFailure(e) : `The skeleton could not be loaded: ${e.message}`);
+    const failure = openFailure(e);
+    banner(failure.kind, failure.kind === 'error' && !failure.retry ? `The skeleton could not be loaded: ${failure.text}` : failure.text);
   }
 }
 
@@ -237,12 +257,14 @@ function streamConfig(source) {
 async function openStream(source) {
   setStatus('connecting', 'connecting…');
   try {
-    const stream = await GestureStream.open(base, streamConfig(source));
+    const stream = await GestureStream.open(base, streamConfig(source), keyed());
     const header = await stream.next();
     if (header?.type !== 'header') throw new StreamError('no_header', 'the server sent no header');
     return { stream, header };
   } catch (e) {
-    throw e instanceof StreamError && e.code === 'connect_failed' ? Object.assign(new Error(await connectFailure(e)), { retry: true }) : e;
+    if (!isKeyError(e) && !(e instanceof StreamError && e.code === 'connect_failed')) throw e;
+    const failure = openFailure(e);
+    throw Object.assign(new Error(failure.text), { retry: failure.retry, kind: failure.kind });
   }
 }
 
@@ -257,8 +279,8 @@ async function playFile() {
   try {
     opened = await openStream({ ...wavConfig(wav), withoutWords: words.length === 0 });
   } catch (e) {
-    setStatus('error', 'error');
-    banner('error', e.message);
+    setStatus('error', e.kind === 'key' ? 'key needed' : 'error');
+    banner(e.kind ?? 'error', streamErrorText(e));
     return;
   }
   const { stream, header } = opened;
@@ -350,8 +372,8 @@ async function micStream(run) {
       if (run.stopped) break;
       const retry = e.retry || (e instanceof StreamError && [1006, 1013].includes(e.closeCode));
       if (!retry || state.reconnects >= MAX_RECONNECTS) {
-        setStatus('error', 'error');
-        banner('error', streamErrorText(e));
+        setStatus('error', e.kind === 'key' ? 'key needed' : 'error');
+        banner(e.kind ?? 'error', streamErrorText(e));
         stopRun();
         return;
       }
@@ -475,15 +497,27 @@ window.qpgesture = {
   rendering: () => ({ ms: stage.stats.renderMs, pixelRatio: stage.renderer.getPixelRatio() }),
 };
 
-(async () => {
+/** GET /v1/info, the database menu and the skeleton: at the start and when the key changes. */
+async function loadServer() {
   try {
-    state.info = await fetchInfo(base);
-    showDatabases(state.info);
-    const db = state.info.databases.find((d) => d.isDefault);
-    $('server-info').textContent = `qpgesture ${state.info.version} · ${state.info.databases.length} database${state.info.databases.length === 1 ? '' : 's'} · ${db ? `${(db.seconds / 60).toFixed(0)} min of motion` : ''}`;
-    await previewSkeleton();
+    state.info = await fetchInfo(base, keyed());
   } catch (e) {
-    setStatus('error', 'offline');
-    banner('error', `Cannot reach the server at ${base}: ${e.message}`);
+    const key = isKeyError(e);
+    setStatus('error', key ? 'key needed' : 'offline');
+    $('server-info').textContent = key ? 'the server needs an API key' : 'no server';
+    banner(key ? 'key' : 'error', key ? keyText(e) : `Cannot reach the server at ${base}: ${e.message}`);
+    return;
   }
-})();
+  markApiKey(false);
+  if ($('banner').classList.contains('key') || state.status === 'error') {
+    banner();
+    setStatus('idle', 'idle');
+  }
+  showDatabases(state.info);
+  const db = state.info.databases.find((d) => d.isDefault);
+  $('server-info').textContent = `qpgesture ${state.info.version} · ${state.info.databases.length} database${state.info.databases.length === 1 ? '' : 's'} · ${db ? `${(db.seconds / 60).toFixed(0)} min of motion` : ''}`;
+  await previewSkeleton();
+}
+
+keepApiKey(() => !state.run && loadServer());
+loadServer();

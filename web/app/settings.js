@@ -56,3 +56,42 @@ export function showDatabases(info) {
     if ($('audio-cosine').disabled) $('audio-cosine').checked = false;
   };
 }
+
+// ---- the API key -----------------------------------------------------------------------------
+// Only in this tab's sessionStorage (gone when the tab closes), never in a URL, a log or a
+// message: the client sends it to this server alone (docs/SECURITY.md).
+const KEY_STORAGE = 'qpgesture.apiKey';
+
+/** The key in the field (spaces around a pasted key dropped), or null for none. */
+export function apiKey() {
+  const key = $('api-key').value.trim();
+  return key === '' ? null : key;
+}
+
+/** Fills the field from this tab's storage, keeps it there as it is typed, and calls `changed`
+ * once an edit is done (Enter or leaving the field). */
+export function keepApiKey(changed) {
+  const field = $('api-key');
+  try {
+    field.value = sessionStorage.getItem(KEY_STORAGE) ?? '';
+  } catch {
+    // Storage turned off: the key lives in the field only.
+  }
+  field.addEventListener('input', () => {
+    try {
+      if (field.value.trim()) sessionStorage.setItem(KEY_STORAGE, field.value.trim());
+      else sessionStorage.removeItem(KEY_STORAGE);
+    } catch {
+      // As above.
+    }
+  });
+  field.addEventListener('change', () => changed(apiKey()));
+}
+
+/** Marks the key field as what to fix (or not), opening the settings and focusing it. */
+export function markApiKey(needed) {
+  $('api-key-label').classList.toggle('needed', needed);
+  if (!needed) return;
+  $('settings').open = true;
+  $('api-key').focus();
+}

@@ -1,6 +1,8 @@
 // The page in a real headless Chromium against a real server: the fake microphone and a dropped
 // recording give steps, moving hands and a latency, with no console errors; downloads match the
-// server's own output; bad input and a full server are said plainly; a dropped VRM moves.
+// server's own output; bad input and a full server are said plainly; a dropped VRM moves. Against
+// a server with API keys: without a key, or with a wrong one, the page says so; the key typed in
+// its settings lets it stream, and stays in that tab alone.
 import { after, before, describe, test } from 'node:test';
 import assert from 'node:assert/strict';
 import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
@@ -8,7 +10,7 @@ import { tmpdir } from 'node:os';
 import { basename, dirname, join } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { GestureStream } from '../../clients/js/src/index.js';
-import { SHOTS, dropFiles, handTravel, launch, makeTake, missing, openPage, startServer } from './harness.mjs';
+import { SHOTS, addKey, dropFiles, handTravel, launch, makeTake, missing, openPage, startServer } from './harness.mjs';
 
 const why = missing();
 if (why) console.log(`SKIP browser tests: ${why}`);
@@ -161,3 +163,114 @@ describe('the page', { skip: why ?? false, timeout: 600000 }, () => {
   });
 });
 
+
+describe('the page against a server with API keys', { skip: why ?? false, timeout: 300000 }, () => {
+  let server;
+  let browser;
+  let take;
+  let work;
+  let key;
+  let wrongKey;
+  before(async () => {
+    work = mkdtempSync(join(tmpdir(), 'qpgesture-page-keys-'));
+    take = makeTake(work, 8);
+    const file = join(work, 'keys.txt');
+    key = addKey(file, 'page');
+    // A key of the same form that is in no key file of the server.
+    wrongKey = addKey(join(work, 'other-keys.txt'), 'elsewhere');
+    server = await startServer(['--api-keys', file], { logName: 'server-keys.log' });
+    browser = await launch(take.wav);
+  });
+  after(async () => {
+    await browser?.close();
+    await server?.stop();
+    if (work) rmSync(work, { recursive: true, force: true });
+  });
+
+  const bannerText = (page) => page.evaluate(() => document.querySelector('#banner').textContent);
+  /** Waits for the key banner saying `pattern`. */
+  const keyBanner = (page, pattern) => page.waitForFunction((source) => {
+    const b = document.querySelector('#banner');
+    return !b.hidden && b.classList.contains('key') && new RegExp(source).test(b.textContent);
+  }, pattern.source, { timeout: 20000 });
+  const typeKey = async (page, value) => {
+    await page.fill('#api-key', value);
+    await page.press('#api-key', 'Enter');
+  };
+
+  test('without a key the page says it needs one, the microphone too, and does not retry', async () => {
+    const page = browser.context.pages()[0] ?? (await browser.context.newPage());
+    const exceptions = [];
+    page.on('pageerror', (e) => exceptions.push(e.message));
+    await page.goto(server.url);
+    await keyBanner(page, /needs an API key \(HTTP 401\): enter it under Settings → API key/);
+    assert.equal(await page.textContent('#status'), 'key needed');
+    const field = await page.evaluate(() => ({
+      settingsOpen: document.querySelector('#settings').open,
+      marked: document.querySelector('#api-key-label').classList.contains('needed'),
+      focused: document.activeElement?.id,
+      type: document.querySelector('#api-key').type,
+    }));
+    assert.deepEqual(field, { settingsOpen: true, marked: true, focused: 'api-key', type: 'password' });
+    await page.screenshot({ path: join(SHOTS, 'page-key-needed.png') });
+
+    await page.click('#mic');
+    await page.waitForFunction(() => /Start the microphone/.test(document.querySelector('#mic').textContent), null, { timeout: 20000 });
+    await keyBanner(page, /needs an API key/);
+    assert.equal(await page.evaluate(() => window.qpgesture.state.reconnects), 0);
+    assert.equal(await page.textContent('#status'), 'key needed');
+
+    await typeKey(page, wrongKey);
+    await keyBanner(page, /refused the API key \(HTTP 401\)/);
+    await dropFiles(page, '#file-drop', [{ name: basename(take.wav), bytes: readFileSync(take.wav), type: 'audio/wav' }]);
+    await page.click('#play');
+    await keyBanner(page, /refused the API key/);
+    assert.equal(await page.evaluate(() => window.qpgesture.state.session.steps.length), 0);
+    const text = await page.evaluate(() => document.body.innerText + JSON.stringify(window.qpgesture.state.errors));
+    assert.ok(!text.includes(wrongKey) && !page.url().includes(wrongKey), 'the key shows on the page or in its URL');
+    assert.deepEqual(exceptions, []);
+  });
+
+  test('the right key typed into the settings streams, and stays in that tab only', async () => {
+    // A new tab: the last one keeps the wrong key in its session storage.
+    const page = await browser.context.newPage();
+    const problems = [];
+    page.on('pageerror', (e) => problems.push(e.message));
+    await page.goto(server.url);
+    await keyBanner(page, /needs an API key/);
+    await typeKey(page, ` ${key} `);
+    await page.waitForFunction(() => window.qpgesture.state.character && document.querySelector('#banner').hidden, null, { timeout: 30000 });
+    assert.match(await page.textContent('#server-info'), /^qpgesture \d/);
+    assert.equal(await page.textContent('#status'), 'idle');
+    assert.equal(await page.evaluate(() => document.querySelector('#api-key-label').classList.contains('needed')), false);
+
+    await dropFiles(page, '#file-drop', [{ name: basename(take.wav), bytes: readFileSync(take.wav), type: 'audio/wav' }]);
+    await page.click('#play');
+    await page.waitForFunction(() => window.qpgesture.state.framesShown > 120, null, { timeout: 30000 });
+    await page.screenshot({ path: join(SHOTS, 'page-key-streaming.png') });
+    await page.waitForFunction(() => window.qpgesture.state.session.end, null, { timeout: 60000 });
+    const result = await page.evaluate(() => {
+      const s = window.qpgesture.state.session;
+      return { steps: s.steps.length, frames: s.frames.length, total: Number(s.end.totalFrames) };
+    });
+    assert.ok(result.steps >= 10, `${result.steps} steps`);
+    assert.equal(result.frames, result.total);
+    assert.match(await bannerText(page), /Stream ended/);
+
+    const kept = await page.evaluate(() => ({ session: sessionStorage.getItem('qpgesture.apiKey'), local: localStorage.length, cookie: document.cookie }));
+    assert.deepEqual(kept, { session: key, local: 0, cookie: '' });
+    assert.ok(!page.url().includes(key));
+    // The same tab again: the key is back in the field and the page loads as if typed.
+    await page.reload();
+    await page.waitForFunction(() => window.qpgesture.state.character && document.querySelector('#banner').hidden, null, { timeout: 30000 });
+    assert.equal(await page.inputValue('#api-key'), key);
+    // Another tab has no key.
+    const other = await browser.context.newPage();
+    await other.goto(server.url);
+    await keyBanner(other, /needs an API key/);
+    assert.equal(await other.inputValue('#api-key'), '');
+    await other.close();
+    assert.deepEqual(problems, []);
+    assert.ok(!readFileSync(server.log, 'utf8').includes(key), 'the key is in the server\'s log');
+  });
+});
