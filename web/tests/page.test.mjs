@@ -178,7 +178,7 @@ describe('the page against a server with API keys', { skip: why ?? false, timeou
     key = addKey(file, 'page');
     // A key of the same form that is in no key file of the server.
     wrongKey = addKey(join(work, 'other-keys.txt'), 'elsewhere');
-    server = await startServer(['--api-keys', file], { logName: 'server-keys.log' });
+    server = await startServer(['--api-keys', file, '-v'], { logName: 'server-keys.log' });
     browser = await launch(take.wav);
   });
   after(async () => {
@@ -271,6 +271,7 @@ describe('the page against a server with API keys', { skip: why ?? false, timeou
     assert.equal(await other.inputValue('#api-key'), '');
     await other.close();
     assert.deepEqual(problems, []);
-    assert.ok(!readFileSync(server.log, 'utf8').includes(key), 'the key is in the server\'s log');
+    const log = readFileSync(server.log, 'utf8');
+    assert.ok(!log.includes(key) && !log.includes(wrongKey), 'a key is in the server\'s (debug) log');
   });
 });

@@ -30,7 +30,7 @@ describe('the JavaScript client against a server with API keys', { skip: why ?? 
     keys = { full: addKey(file, 'full'), one: addKey(file, 'one', '--streams', '1') };
     // A key of the same form that is in no key file.
     wrongKey = addKey(join(work, 'other-keys.txt'), 'elsewhere');
-    server = await startServer(['--api-keys', file], { logName: 'server-js-keys.log' });
+    server = await startServer(['--api-keys', file, '-v'], { logName: 'server-js-keys.log' });
   });
   after(async () => {
     await server?.stop();
@@ -122,5 +122,11 @@ describe('the JavaScript client against a server with API keys', { skip: why ?? 
     assert.equal(right.status, 0, right.stderr);
     assert.match(right.stderr, /\d+ steps, \d+ frames ->/);
     assert.match(readFileSync(out, 'utf8'), /^HIERARCHY/);
+  });
+
+  test('no key reaches the server\'s (debug) log', () => {
+    const log = readFileSync(server.log, 'utf8');
+    assert.match(log, /API keys/);
+    for (const k of [...Object.values(keys), wrongKey]) assert.ok(!log.includes(k), 'a key is in the log');
   });
 });
