@@ -6,17 +6,21 @@ without a certificate is refused, and no key appears in the server's log."""
 
 from __future__ import annotations
 
+import math
 import shutil
 import ssl
+import struct
 import subprocess
 import threading
 import time
 import urllib.request
+import wave
 
 import grpc
 import pytest
 
 from conftest import BINARY, REPO, _free_port, _missing
+from qpgesture_client import Connection, Session, StreamFailed, cli, stream_pcm
 from qpgesture_client._proto import gesture_pb2 as pb
 from qpgesture_client._proto import gesture_pb2_grpc as pb_grpc
 
@@ -167,6 +171,46 @@ def test_a_client_without_a_certificate_is_refused(secure):
     s = stub(secure, with_client_cert=False)
     code, _ = code_of(lambda: s.ListDatabases(pb.ListDatabasesRequest(), metadata=auth(secure["keys"]["full"]), timeout=10))
     assert code == grpc.StatusCode.UNAVAILABLE
+
+
+def _speech(seconds=3.0):
+    """A rising and falling tone, 16 kHz 16-bit mono, in 100 ms chunks."""
+    n = int(16000 * seconds)
+    pcm = struct.pack(f"<{n}h", *(int(8000 * math.sin(i * (0.02 + 0.01 * math.sin(i / 4000)))) for i in range(n)))
+    return [pcm[i:i + 3200] for i in range(0, len(pcm), 3200)]
+
+
+def _connection(secure, key):
+    key_pem, chain = secure["client"]
+    return Connection(api_key=key, root_certificates=secure["ca"], client_key=key_pem, client_chain=chain)
+
+
+def test_the_client_library_streams_over_tls_with_its_key(secure):
+    session = Session()
+    for r in stream_pcm(secure["target"], _speech(), sample_rate=16000, connection=_connection(secure, secure["keys"]["full"])):
+        session.add(r)
+    assert session.header is not None and session.end is not None and session.steps
+    with pytest.raises(StreamFailed) as e:
+        list(stream_pcm(secure["target"], _speech(0.5), sample_rate=16000, connection=_connection(secure, None)))
+    assert e.value.code == "UNAUTHENTICATED"
+    with pytest.raises(ValueError):
+        Connection(api_key="two words")
+
+
+def test_the_cli_takes_its_key_from_the_environment(secure, tmp_path, monkeypatch):
+    wav = tmp_path / "speech.wav"
+    with wave.open(str(wav), "wb") as w:
+        w.setnchannels(1), w.setsampwidth(2), w.setframerate(16000)
+        w.writeframes(b"".join(_speech()))
+    for name, data in (("ca.pem", secure["ca"]), ("client.key", secure["client"][0]), ("client.pem", secure["client"][1])):
+        (tmp_path / name).write_bytes(data)
+    tls = ["--tls-ca", str(tmp_path / "ca.pem"), "--tls-client-cert", str(tmp_path / "client.pem"),
+           "--tls-client-key", str(tmp_path / "client.key")]
+    common = ["--wav", str(wav), "--server", secure["target"], "--quiet", *tls]
+    assert cli.main([*common, "--out", str(tmp_path / "none.bvh")]) == 1
+    monkeypatch.setenv("QPGESTURE_API_KEY", secure["keys"]["full"])
+    assert cli.main([*common, "--out", str(tmp_path / "out.bvh")]) == 0
+    assert (tmp_path / "out.bvh").read_text().startswith("HIERARCHY")
 
 
 def test_no_key_is_in_the_log(secure):

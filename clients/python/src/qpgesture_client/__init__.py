@@ -1,12 +1,13 @@
 """qpgesture-client: stream speech to a qpgesture server over gRPC, write BVH or GLB."""
 
 from .bvh import quat_to_euler, to_bvh
-from .client import Session, StreamFailed, stream_pcm, stream_wav
+from .client import Connection, Session, StreamFailed, stream_pcm, stream_wav
 from .glb import read_glb_animation, to_glb
 from .wav import Wav, read_wav
 from .words import Word, read_words
 
 __all__ = [
+    "Connection",
     "Session",
     "StreamFailed",
     "Wav",

@@ -4,12 +4,13 @@ a qpgesture server and write the gestures as BVH or GLB (by the output's extensi
 from __future__ import annotations
 
 import argparse
+import os
 import queue
 import sys
 from pathlib import Path
 
 from .bvh import to_bvh
-from .client import Session, StreamFailed, stream_pcm, stream_wav
+from .client import Connection, Session, StreamFailed, stream_pcm, stream_wav
 from .glb import to_glb
 from .wav import read_wav
 from .words import read_words
@@ -29,7 +30,21 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--realtime", action="store_true", help="pace the WAV at real time")
     p.add_argument("--out", type=Path, required=True, help="OUT.bvh or OUT.glb")
     p.add_argument("--quiet", action="store_true", help="no line per step")
+    p.add_argument("--api-key", default=os.environ.get("QPGESTURE_API_KEY") or None,
+                   help="the server's API key [env QPGESTURE_API_KEY, safer: a flag shows in the process list]")
+    p.add_argument("--tls", action="store_true", help="connect with TLS (the system's CAs unless --tls-ca)")
+    p.add_argument("--tls-ca", type=Path, help="the CA certificate (PEM) to trust; implies --tls")
+    p.add_argument("--tls-client-cert", type=Path, help="a client certificate chain (PEM) for mutual TLS")
+    p.add_argument("--tls-client-key", type=Path, help="its private key (PEM)")
     return p
+
+
+def _connection(args) -> Connection:
+    if bool(args.tls_client_cert) != bool(args.tls_client_key):
+        raise ValueError("--tls-client-cert and --tls-client-key go together")
+    read = lambda path: path.read_bytes() if path else None  # noqa: E731
+    return Connection(api_key=args.api_key, tls=args.tls, root_certificates=read(args.tls_ca),
+                      client_key=read(args.tls_client_key), client_chain=read(args.tls_client_cert))
 
 
 def _microphone(seconds: float):
@@ -59,6 +74,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     options = {"database": args.database, "seed": args.seed, "target": args.target}
     try:
+        options["connection"] = _connection(args)
         if args.wav:
             words = read_words(args.words) if args.words else []
             responses = stream_wav(args.server, read_wav(args.wav), words=words, realtime=args.realtime, **options)

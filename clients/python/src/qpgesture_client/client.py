@@ -60,6 +60,33 @@ class Session:
         return out
 
 
+@dataclass(frozen=True)
+class Connection:
+    """How to reach a server: TLS when `tls` or any certificate is given (`root_certificates`:
+    the CA's PEM, else the system's; `client_key` and `client_chain`: PEM for mutual TLS), and
+    the API key sent as `authorization: Bearer KEY` (see the server's SECURITY.md)."""
+
+    api_key: str | None = None
+    tls: bool = False
+    root_certificates: bytes | None = None
+    client_key: bytes | None = None
+    client_chain: bytes | None = None
+
+    def __post_init__(self):
+        if self.api_key is not None and (not self.api_key or any(c.isspace() or not c.isprintable() for c in self.api_key)):
+            raise ValueError("the API key is empty or holds spaces or control characters")
+
+    def channel(self, server: str) -> grpc.Channel:
+        if not (self.tls or self.root_certificates or self.client_chain):
+            return grpc.insecure_channel(server)
+        credentials = grpc.ssl_channel_credentials(
+            root_certificates=self.root_certificates, private_key=self.client_key, certificate_chain=self.client_chain)
+        return grpc.secure_channel(server, credentials)
+
+    def metadata(self) -> list[tuple[str, str]]:
+        return [("authorization", f"Bearer {self.api_key}")] if self.api_key else []
+
+
 def _config(sample_rate: int, channels: int, encoding: str, without_words: bool, options: dict) -> pb.StreamConfig:
     config = pb.StreamConfig(
         sample_rate=sample_rate,
@@ -107,20 +134,23 @@ def stream_pcm(
     encoding: str = "PCM_S16LE",
     words: list[Word] | None = None,
     realtime: bool = False,
+    connection: Connection | None = None,
     **options,
 ) -> Iterator[pb.StreamResponse]:
     """Streams PCM chunks (and words, each sent just before the first chunk reaching its start)
-    to `server` (`host:port` of the gRPC server); yields the server's responses. `options`:
-    database, seed, target (the rig to retarget to: vrm, mixamo, ue5, smplx or a custom rig),
-    controls (pb.Controls), latency (pb.LatencySettings)."""
+    to `server` (`host:port` of the gRPC server); yields the server's responses. `connection`:
+    TLS and the API key (plain and keyless without it). `options`: database, seed, target (the
+    rig to retarget to: vrm, mixamo, ue5, smplx or a custom rig), controls (pb.Controls), latency
+    (pb.LatencySettings)."""
     words = list(words or [])
     width = 2 if encoding == "PCM_S16LE" else 4
     config = _config(sample_rate, channels, encoding, not words, options)
     requests = _requests(config, chunks, words, 1 / (sample_rate * channels * width), realtime)
-    with grpc.insecure_channel(server) as channel:
+    connection = connection or Connection()
+    with connection.channel(server) as channel:
         stub = rpc.GestureServiceStub(channel)
         try:
-            yield from stub.StreamGestures(requests)
+            yield from stub.StreamGestures(requests, metadata=connection.metadata())
         except grpc.RpcError as e:
             raise StreamFailed(e.code().name, e.details() or "") from None
 
