@@ -482,7 +482,7 @@ def judge(args, samples, segments, misbehavers, idle, after):
     wrong = sum(n for (name, outcome), n in misbehavers.outcomes.items()
                 if outcome not in next(e for m, _, e in MISBEHAVIOURS if m == name))
     rows = [
-        (f"RSS at the end against at {ref_t / 60:.0f} min", f"{rss_change * 100:+.1f} %", "within ±10 %",
+        (f"RSS at the end against at {ref_t:.0f} s", f"{rss_change * 100:+.1f} %", "within ±10 %",
          abs(rss_change) <= 0.10),
         ("file descriptors, idle after against idle before", f"{after['fds']} / {idle['fds']}", "no more",
          after["fds"] <= idle["fds"]),

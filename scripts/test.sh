@@ -4,8 +4,9 @@
 # then runs the Rust tests (those marked #[ignore = "needs …"] included: setup has made what they
 # need), the models/ Python tests, and the clients' and the page's tests
 # (scripts/test_clients.sh: the Python and JavaScript clients against a real server, the page in
-# headless Chromium). A test whose needs are still missing (the licensed takes in ../shared/data,
-# say) records why in a skip log; the script ends by printing how many were skipped and why.
+# headless Chromium), and a 45-second smoke run of scripts/soak.sh. A test whose needs are still
+# missing (the licensed takes in ../shared/data, say) records why in a skip log; the script ends
+# by printing how many were skipped and why.
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$repo"
@@ -29,6 +30,11 @@ cd "$repo"
 echo
 echo "==> clients and the page (scripts/test_clients.sh)"
 bash scripts/test_clients.sh
+echo
+echo "==> a soak smoke run: 4 streams and 4 misbehaving clients for 45 s (scripts/soak.sh)"
+soak_out="$(mktemp -d)"
+bash scripts/soak.sh --minutes 0.75 --streams 4 --misbehaving 4 --segment-seconds 45 --out "$soak_out"
+rm -rf "$soak_out"
 echo
 skipped="$(sort -u "$skip_log")"
 if [ -z "$skipped" ]; then
