@@ -437,13 +437,20 @@ def run_load(args, server, deadline, segments):
 # ---- report
 
 
+def nice_ceiling(v):
+    """The smallest of 1, 2, 4, 5 or 8 times a power of ten at or above v (axis ends that divide
+    into four round ticks)."""
+    base = 10 ** math.floor(math.log10(v))
+    return next(m * base for m in (1, 2, 4, 5, 8, 10) if m * base >= v)
+
+
 def svg_lines(path, title, series, ylabel):
     """A dependency-free line chart: series is [(label, colour, [(x, y), ...])]."""
     w, h, ml, mr, mt, mb = 720, 260, 60, 20, 30, 40
     xs = [x for _, _, pts in series for x, _ in pts] or [0, 1]
     ys = [y for _, _, pts in series for _, y in pts] or [0, 1]
     x0, x1 = min(xs), max(xs) if max(xs) > min(xs) else min(xs) + 1
-    y0, y1 = 0.0, max(ys) * 1.1 if max(ys) > 0 else 1.0
+    y0, y1 = 0.0, nice_ceiling(max(ys) * 1.05) if max(ys) > 0 else 1.0
     sx = lambda x: ml + (x - x0) / (x1 - x0) * (w - ml - mr)  # noqa: E731
     sy = lambda y: h - mb - (y - y0) / (y1 - y0) * (h - mt - mb)  # noqa: E731
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="11">',
