@@ -3,8 +3,9 @@
 
 use super::auth::Access;
 use super::convert;
-use super::errors::{http_status, kind_name};
+use super::errors::http_status;
 use super::generate::{generate, GenerateJob};
+use super::http_bodies::{DatabaseBody, ErrorBody, InfoBody, LimitsBody};
 use super::state::AppState;
 use super::ws::messages::{self, ControlsJson, EnumValue, StepJson, WordJson};
 use crate::retarget::OutputKind;
@@ -18,7 +19,6 @@ use axum::routing::{get, post};
 use axum::{Json, Router};
 use futures::StreamExt;
 use serde::{Deserialize, Serialize};
-use serde_json::json;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -37,8 +37,7 @@ pub fn router(state: Arc<AppState>) -> Router {
 
 /// An error as HTTP: its kind's status and `{"error": KIND, "message": ...}`.
 pub fn error_response(e: &Error) -> Response {
-    let body = json!({"error": kind_name(e.kind()), "message": e.to_string()});
-    (http_status(e.kind()), Json(body)).into_response()
+    (http_status(e.kind()), Json(ErrorBody::of(e))).into_response()
 }
 
 /// Alive: the process answers.
@@ -70,49 +69,19 @@ async fn metrics(State(state): State<Arc<AppState>>) -> impl IntoResponse {
 }
 
 /// The server's version, databases (as gRPC `ListDatabases` gives them), limits and load.
-async fn info(State(state): State<Arc<AppState>>) -> impl IntoResponse {
-    let databases: Vec<_> = convert::database_infos(&state)
-        .into_iter()
-        .map(|d| {
-            json!({
-                "name": d.name,
-                "isDefault": d.is_default,
-                "positions": d.positions,
-                "seconds": d.seconds,
-                "codebookSize": d.codebook_size,
-                "sentences": d.sentences,
-                "audioFeatures": d.audio_features,
-                "fileBytes": d.file_bytes,
-            })
-        })
-        .collect();
-    let l = &state.limits;
-    Json(json!({
-        "version": env!("CARGO_PKG_VERSION"),
-        "defaultDatabase": state.default_database,
-        "databases": databases,
-        "limits": {
-            "maxStreams": l.max_streams,
-            "maxMessageBytes": l.max_message_bytes,
-            "maxChunkSeconds": l.max_chunk_seconds,
-            "maxStreamSeconds": l.max_stream_seconds,
-            "idleTimeoutSeconds": l.idle_timeout.as_secs_f64(),
-            "outputQueue": l.output_queue,
-            "slowReaderSeconds": l.slow_reader_timeout.as_secs_f64(),
-            "wordWaitMs": l.word_wait.as_millis() as u64,
-            "maxWordWaitMs": l.max_word_wait.as_millis() as u64,
-            "maxWordLeadSeconds": l.max_word_lead_seconds,
-            "shutdownGraceSeconds": l.shutdown_grace.as_secs_f64(),
-            "minSampleRate": l.input.min_sample_rate,
-            "maxWordChars": l.input.max_word_chars,
-            "maxContextWords": l.input.max_context_words,
-            "headerTimeoutSeconds": l.header_timeout.as_secs_f64(),
-            "bodyTimeoutSeconds": l.body_timeout.as_secs_f64(),
-        },
-        "activeStreams": state.active_streams(),
-        "ready": state.is_ready(),
-        "targets": state.rigs.names(),
-    }))
+async fn info(State(state): State<Arc<AppState>>) -> Json<InfoBody> {
+    Json(InfoBody {
+        version: env!("CARGO_PKG_VERSION"),
+        default_database: state.default_database.clone(),
+        databases: convert::database_infos(&state)
+            .into_iter()
+            .map(DatabaseBody::from)
+            .collect(),
+        limits: LimitsBody::from(&state.limits),
+        active_streams: state.active_streams(),
+        ready: state.is_ready(),
+        targets: state.rigs.names(),
+    })
 }
 
 /// `POST /v1/generate` query parameters. `database`, `seed`, `frameFormat` and `target` are
@@ -177,11 +146,12 @@ async fn generate_handler(
     body: Body,
 ) -> Response {
     let Some(kind) = body_kind(&headers) else {
-        let body = json!({
-            "error": "unsupported_media_type",
-            "message": "the body must be a WAV file (content type audio/wav, audio/x-wav or \
-                        audio/wave) or JSON (application/json)",
-        });
+        let body = ErrorBody {
+            error: "unsupported_media_type",
+            message: "the body must be a WAV file (content type audio/wav, audio/x-wav or \
+                      audio/wave) or JSON (application/json)"
+                .into(),
+        };
         return (StatusCode::UNSUPPORTED_MEDIA_TYPE, Json(body)).into_response();
     };
     match generate_response(&state, &access, query, kind, &headers, body).await {

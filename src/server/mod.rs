@@ -26,6 +26,7 @@ pub mod errors;
 pub mod generate;
 pub mod grpc;
 pub mod http;
+pub mod http_bodies;
 pub mod listen;
 pub mod metrics;
 pub mod origin;

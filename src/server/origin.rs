@@ -10,12 +10,12 @@
 //!
 //! "The server's own" origin is the one whose host and port are the request's `Host`.
 
+use super::http_bodies::ErrorBody;
 use axum::extract::{Request, State};
 use axum::http::{header, HeaderMap, HeaderValue, Method, StatusCode};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 use axum::Json;
-use serde_json::json;
 use std::sync::Arc;
 use std::time::Duration;
 use tower_http::cors::{AllowOrigin, CorsLayer};
@@ -122,10 +122,10 @@ pub async fn check_origin(
             "--cors-origin"
         };
         let shown: String = origin.chars().take(100).collect();
-        let body = json!({
-            "error": "permission_denied",
-            "message": format!("requests from the page at {shown:?} are not allowed (the server's {flag} lists the pages that may)"),
-        });
+        let body = ErrorBody {
+            error: "permission_denied",
+            message: format!("requests from the page at {shown:?} are not allowed (the server's {flag} lists the pages that may)"),
+        };
         return (StatusCode::FORBIDDEN, Json(body)).into_response();
     }
     next.run(request).await
