@@ -484,7 +484,9 @@ def judge(args, samples, segments, misbehavers, idle, after):
     ref_t = min(300.0, args.minutes * 60 / 5)
     ref, last = at_time(samples, ref_t), samples[-1]
     rss_change = (last["rss_mb"] - ref["rss_mb"]) / ref["rss_mb"]
-    lag_p99 = max((s.get("lag_ms", {}).get("p99", math.inf) for s in segments), default=math.inf)
+    # A segment with no step at all (every stream failed) has no lag to show: it counts as infinite.
+    lag_p99 = max((s["lag_ms"]["p99"] if s.get("lag_ms", {}).get("count") else math.inf for s in segments),
+                  default=math.inf)
     failed = sum(s.get("streams_failed", args.streams) for s in segments)
     wrong = sum(n for (name, outcome), n in misbehavers.outcomes.items()
                 if outcome not in next(e for m, _, e in MISBEHAVIOURS if m == name))
