@@ -4,10 +4,11 @@
 # then runs the Rust tests (those marked #[ignore = "needs …"] included: setup has made what they
 # need), the models/ Python tests, and the clients' and the page's tests
 # (scripts/test_clients.sh: the Python and JavaScript clients against a real server, the page in
-# headless Chromium), then every fuzz target for 30 s (scripts/fuzz.sh; QPGESTURE_FUZZ_SECONDS
-# sets the time, 0 skips; skipped, visibly, without the nightly toolchain). A test whose needs
-# are still missing (the licensed takes in ../shared/data, say) records why in a skip log; the
-# script ends by printing how many were skipped and why.
+# headless Chromium), a 45-second smoke run of scripts/soak.sh, then every fuzz target for 30 s
+# (scripts/fuzz.sh; QPGESTURE_FUZZ_SECONDS sets the time, 0 skips; skipped, visibly, without the
+# nightly toolchain). A test whose needs are still missing (the licensed takes in
+# ../shared/data, say) records why in a skip log; the script ends by printing how many were
+# skipped and why.
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$repo"
@@ -31,6 +32,11 @@ cd "$repo"
 echo
 echo "==> clients and the page (scripts/test_clients.sh)"
 bash scripts/test_clients.sh
+echo
+echo "==> a soak smoke run: 4 streams and 4 misbehaving clients for 45 s (scripts/soak.sh)"
+soak_out="$(mktemp -d)"
+bash scripts/soak.sh --minutes 0.75 --streams 4 --misbehaving 4 --segment-seconds 45 --out "$soak_out"
+rm -rf "$soak_out"
 echo
 fuzz_seconds="${QPGESTURE_FUZZ_SECONDS:-30}"
 echo "==> fuzzing, $fuzz_seconds s per target (scripts/fuzz.sh $fuzz_seconds)"
