@@ -9,8 +9,9 @@
 #   scripts/fuzz.sh [SECONDS] [TARGET...]
 #
 # Needs the nightly toolchain (`rustup toolchain install nightly`); installs cargo-fuzz into
-# $QPGESTURE_CACHE when it is not on PATH. New inputs a run finds go to fuzz/work/TARGET/ (not
-# committed); the committed seeds in fuzz/corpus/TARGET/ are only read. The stream_session
+# $QPGESTURE_CACHE when it is not on PATH. New inputs a run finds go to $QPGESTURE_FUZZ_WORK/TARGET/
+# (default fuzz/work/, not committed; a run first replays all of them, beyond its SECONDS, so
+# that time grows with them), logs to its logs/; the committed seeds in fuzz/corpus/TARGET/ are only read. The stream_session
 # target needs the default models and database (scripts/setup.sh). The sanitizer build lives in
 # $QPGESTURE_FUZZ_TARGET_DIR (default: $QPGESTURE_CACHE/fuzz-target), so that another clone on
 # the same machine rebuilds only qpgesture and the targets.
@@ -98,13 +99,14 @@ session_db() {
 # AddressSanitizer keeps freed memory in a quarantine (256 MB by default) to catch use after
 # free; that memory counts as resident, so a smaller one lets -rss_limit_mb measure the code.
 export ASAN_OPTIONS="${ASAN_OPTIONS:-quarantine_size_mb=32}"
-logs="$repo/fuzz/work/logs"
+work="${QPGESTURE_FUZZ_WORK:-$repo/fuzz/work}"
+logs="$work/logs"
 mkdir -p "$logs"
 failed=0
 summary=()
 for t in "${selected[@]}"; do
   read -r name max_len timeout rss <<<"$t"
-  mkdir -p "fuzz/work/$name" "fuzz/artifacts/$name"
+  mkdir -p "$work/$name" "fuzz/artifacts/$name"
   log="$logs/$name.log"
   env=()
   if [ "$name" = stream_session ]; then
@@ -122,7 +124,7 @@ for t in "${selected[@]}"; do
   env "${env[@]}" nice -n 19 "$target_dir/x86_64-unknown-linux-gnu/release/$name" \
     -max_total_time="$seconds" -rss_limit_mb="$rss" -malloc_limit_mb=256 -timeout="$timeout" \
     -max_len="$max_len" -print_final_stats=1 -artifact_prefix="fuzz/artifacts/$name/" \
-    "fuzz/work/$name" "fuzz/corpus/$name" >"$log" 2>&1 || status=$?
+    "$work/$name" "fuzz/corpus/$name" >"$log" 2>&1 || status=$?
   runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   if [ "$status" -ne 0 ]; then
     failed=1

@@ -43,7 +43,11 @@ echo "==> fuzzing, $fuzz_seconds s per target (scripts/fuzz.sh $fuzz_seconds)"
 if [ "$fuzz_seconds" = 0 ]; then
   echo "SKIP fuzzing: QPGESTURE_FUZZ_SECONDS=0"
 elif cargo +nightly --version >/dev/null 2>&1; then
-  bash scripts/fuzz.sh "$fuzz_seconds"
+  # From the committed seeds alone, so that the time does not grow with what earlier runs
+  # left in fuzz/work/ (kept, with its logs, when a target fails).
+  fuzz_work="$(mktemp -d)"
+  QPGESTURE_FUZZ_WORK="$fuzz_work" bash scripts/fuzz.sh "$fuzz_seconds"
+  rm -rf "$fuzz_work"
 else
   echo "SKIP fuzzing: no nightly Rust toolchain (rustup toolchain install nightly), so no cargo fuzz"
 fi
