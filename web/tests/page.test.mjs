@@ -64,9 +64,11 @@ describe('the page', { skip: why ?? false, timeout: 600000 }, () => {
     await page.waitForFunction(() => !document.querySelector('#play').disabled);
     assert.match(await page.textContent('#file-chosen'), /\d+ words/);
     await page.click('#play');
-    await page.waitForFunction(() => window.qpgesture.state.framesShown > 240, null, { timeout: 30000 });
+    // From the first second of motion on, over most of the 10 s take: a window that ends before
+    // the take does however late a loaded machine shows the first frames.
+    await page.waitForFunction(() => window.qpgesture.state.framesShown > 60, null, { timeout: 30000 });
     await page.screenshot({ path: join(SHOTS, 'page-recording.png') });
-    const travel = await handTravel(page, 1500);
+    const travel = await handTravel(page, 5000);
     assert.ok(Object.values(travel).some((m) => m > 0.02), `the hands did not move: ${JSON.stringify(travel)}`);
     await waitEnd(page);
     const result = await page.evaluate(() => {
