@@ -362,6 +362,7 @@ MISBEHAVIOURS = [
     ("WebSocket client resets mid-stream", ws_vanishing, {"reset"}),
     ("WebSocket slow reader", ws_slow_reader, {"1013", "stopped"}),
 ]
+EXPECTED = {name: endings for name, _, endings in MISBEHAVIOURS}
 
 
 class Misbehavers:
@@ -406,9 +407,11 @@ class Context:
         # Two minutes: a real-time slow reader fills its 128-message queue in about 70 s.
         self.pcm = noise_pcm(120.0, args.seed)
         self.stop_flag = threading.Event()
-        self.slow_reader_seconds = 5
-        self.header_timeout = 10
-        self.max_message_bytes = 4 * 1024 * 1024
+        # The server's own limits (its flags may differ from the defaults).
+        with urllib.request.urlopen(f"http://{self.http}/v1/info", timeout=10) as r:
+            limits = json.load(r)["limits"]
+        self.header_timeout = limits["headerTimeoutSeconds"]
+        self.max_message_bytes = limits["maxMessageBytes"]
 
 
 # ---- the well-behaved load: `qpgesture loadtest` in consecutive segments
@@ -488,8 +491,7 @@ def judge(args, samples, segments, misbehavers, idle, after):
     lag_p99 = max((s["lag_ms"]["p99"] if s.get("lag_ms", {}).get("count") else math.inf for s in segments),
                   default=math.inf)
     failed = sum(s.get("streams_failed", args.streams) for s in segments)
-    wrong = sum(n for (name, outcome), n in misbehavers.outcomes.items()
-                if outcome not in next(e for m, _, e in MISBEHAVIOURS if m == name))
+    wrong = sum(n for (name, outcome), n in misbehavers.outcomes.items() if outcome not in EXPECTED[name])
     rows = [
         (f"RSS at the end against at {ref_t:.0f} s", f"{rss_change * 100:+.1f} %", "within ±10 %",
          abs(rss_change) <= 0.10),
@@ -546,8 +548,7 @@ def write_report(args, server, samples, segments, misbehavers, idle, after, rows
                      f"{comp.get('p50', 0):.1f} / {comp.get('p99', 0):.1f} | {s.get('errors') or s.get('error', '')} |")
     lines += ["", "## Misbehaving requests, by how they ended", "", "| request | ending | count | expected |", "|---|---|---|---|"]
     for (name, outcome), n in sorted(misbehavers.outcomes.items()):
-        expected = next(e for m, _, e in MISBEHAVIOURS if m == name)
-        lines.append(f"| {name} | {outcome} | {n} | {'yes' if outcome in expected else '**no**'} |")
+        lines.append(f"| {name} | {outcome} | {n} | {'yes' if outcome in EXPECTED[name] else '**no**'} |")
     with open(os.path.join(args.out, "report.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
 
